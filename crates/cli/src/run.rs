@@ -108,7 +108,7 @@ pub fn run(config: Config, opts: &RunOptions) -> Result<Summary> {
         .fold(babbler, |b, c| b.criterion(c))
         .build()?;
     let mut evaluator = Evaluator::new(task.test_sets.clone(), config.eval_every)?;
-    if let Some(m) = task.rollout_metric.clone() {
+    for m in task.rollout_metrics.iter().cloned() {
         evaluator = evaluator.with_rollout_metric(m);
     }
     if let Some(sample) = task.workspace_sample.clone() {

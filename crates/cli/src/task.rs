@@ -24,8 +24,8 @@ pub struct Task {
     pub workspace_sample: Option<WorkspaceCoverage>,
     /// Weighting criteria besides the efficiency criterion.
     pub criteria: Vec<Box<dyn Criterion>>,
-    /// A figure of merit of each test rollout, reported with the errors.
-    pub rollout_metric: Option<RolloutMetric>,
+    /// Figures of merit of each test rollout, reported with the errors.
+    pub rollout_metrics: Vec<RolloutMetric>,
 }
 
 impl Task {
@@ -41,7 +41,7 @@ impl Task {
                     workspace_sample: Some(WorkspaceCoverage::from_points(ws.points)?),
                     plant: Box::new(arm),
                     criteria: Vec::new(),
-                    rollout_metric: None,
+                    rollout_metrics: Vec::new(),
                 }
             }
             Experiment::ArmHeight => {
@@ -55,7 +55,7 @@ impl Task {
                     workspace_sample: None,
                     plant: Box::new(task),
                     criteria: Vec::new(),
-                    rollout_metric: None,
+                    rollout_metrics: Vec::new(),
                 }
             }
             Experiment::ViaPoints => {
@@ -76,9 +76,9 @@ impl Task {
                     workspace_sample: None,
                     criteria,
                     // The jerk of each test motion relative to the demonstration's.
-                    rollout_metric: Some(RolloutMetric(std::sync::Arc::new(move |r| {
+                    rollout_metrics: vec![RolloutMetric::new("relative_jerk", move |r| {
                         jerk(r) / demo_jerk
-                    }))),
+                    })],
                     plant: Box::new(task),
                 }
             }

@@ -407,7 +407,7 @@ fn via_points_run_query_and_figures() {
     assert_eq!(set["error"]["count"], 25);
     assert!(set["error"]["mean"].as_f64().unwrap() < 0.02, "{set}");
     assert!(
-        set["rollout_metric"].as_f64().unwrap() > 0.5,
+        set["rollout_metrics"]["relative_jerk"].as_f64().unwrap() > 0.5,
         "relative jerk missing: {set}"
     );
     let q = run(&[

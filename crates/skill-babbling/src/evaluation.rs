@@ -12,6 +12,8 @@ use crate::coverage::{WorkspaceCoverage, reach_coverage};
 use crate::error::{Result, check};
 use crate::metrics::{ErrorStats, error_stats, execute, outcome_error};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::sync::Arc;
 
 /// A fixed set of test targets for the reaching error (8), with how it was made.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -66,8 +68,8 @@ impl Evaluation {
             if let Some(c) = s.coverage {
                 out.push((format!("{}.coverage", s.name), c));
             }
-            if let Some(m) = s.rollout_metric {
-                out.push((format!("{}.rollout_metric", s.name), m));
+            for (m, v) in &s.rollout_metrics {
+                out.push((format!("{}.{m}", s.name), *v));
             }
         }
         if let Some(c) = self.workspace_coverage {
@@ -84,9 +86,10 @@ pub struct SetEvaluation {
     pub name: String,
     /// Error statistics in task-space units (metres for the arms).
     pub error: ErrorStats,
-    /// Mean over the targets of the evaluator's rollout metric (e.g. relative jerk), if it has one.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub rollout_metric: Option<f64>,
+    /// Mean over the targets of each of the evaluator's rollout metrics, by name (e.g. the
+    /// relative jerk, or the share of collision-free motions).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub rollout_metrics: BTreeMap<String, f64>,
     /// Coverage C of Sect. 4.2.1: alpha-shape area of the targets reached with an error below
     /// [`REACHED`] over that of all targets (2-D test grids only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -100,16 +103,48 @@ pub struct Evaluator {
     every: u64,
     history: Vec<Evaluation>,
     workspace: Option<(WorkspaceCoverage, f64)>,
-    rollout_metric: Option<RolloutMetric>,
+    rollout_metrics: Vec<RolloutMetric>,
 }
 
-/// A figure of merit of one test rollout (e.g. its jerk relative to the demonstration's).
+/// A named figure of merit of one test rollout (e.g. its jerk relative to the demonstration's,
+/// or 1 for a collision-free motion and 0 otherwise); evaluations report its mean over a set.
 #[derive(Clone)]
-pub struct RolloutMetric(pub std::sync::Arc<dyn Fn(&Rollout) -> f64 + Send + Sync>);
+pub struct RolloutMetric {
+    name: String,
+    metric: Arc<dyn Fn(&Rollout) -> f64 + Send + Sync>,
+}
+
+impl RolloutMetric {
+    /// The metric `metric`, reported as `name`.
+    pub fn new(
+        name: impl Into<String>,
+        metric: impl Fn(&Rollout) -> f64 + Send + Sync + 'static,
+    ) -> Self {
+        RolloutMetric {
+            name: name.into(),
+            metric: Arc::new(metric),
+        }
+    }
+
+    /// The share of feasible motions ([`Rollout::feasible`]), reported as `collision_free`.
+    pub fn collision_free() -> Self {
+        RolloutMetric::new("collision_free", |r| if r.feasible { 1.0 } else { 0.0 })
+    }
+
+    /// The name it is reported under.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The metric of one rollout.
+    pub fn of(&self, rollout: &Rollout) -> f64 {
+        (self.metric)(rollout)
+    }
+}
 
 impl std::fmt::Debug for RolloutMetric {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str("RolloutMetric")
+        write!(f, "RolloutMetric({})", self.name)
     }
 }
 
@@ -125,13 +160,14 @@ impl Evaluator {
             every,
             history: Vec::new(),
             workspace: None,
-            rollout_metric: None,
+            rollout_metrics: Vec::new(),
         })
     }
 
-    /// Also reports, per test set, the mean of `metric` over the targets' rollouts.
+    /// Also reports, per test set, the mean of `metric` over the targets' rollouts (any number
+    /// of metrics, each under its name).
     pub fn with_rollout_metric(mut self, metric: RolloutMetric) -> Self {
-        self.rollout_metric = Some(metric);
+        self.rollout_metrics.push(metric);
         self
     }
 
@@ -155,14 +191,14 @@ impl Evaluator {
             .iter()
             .map(|s| {
                 let mut action = vec![0.0; model.output_dim()];
-                let mut metric_sum = 0.0;
+                let mut metric_sums = vec![0.0; self.rollout_metrics.len()];
                 let errors: Vec<f64> = s
                     .targets
                     .iter()
                     .map(|x| {
                         let rollout = execute(plant, model, x, &mut action);
-                        if let Some(m) = &self.rollout_metric {
-                            metric_sum += (m.0)(&rollout);
+                        for (sum, m) in metric_sums.iter_mut().zip(&self.rollout_metrics) {
+                            *sum += m.of(&rollout);
                         }
                         outcome_error(&rollout.outcome, x, s.point_dim)
                     })
@@ -176,10 +212,12 @@ impl Evaluator {
                     // Sets are non-empty (checked in `new`), so statistics exist.
                     error: error_stats(&errors).expect("non-empty test set"),
                     // A grid whose alpha shape has no area has no coverage to report.
-                    rollout_metric: self
-                        .rollout_metric
-                        .as_ref()
-                        .map(|_| metric_sum / s.targets.len() as f64),
+                    rollout_metrics: self
+                        .rollout_metrics
+                        .iter()
+                        .zip(&metric_sums)
+                        .map(|(m, sum)| (m.name.clone(), sum / s.targets.len() as f64))
+                        .collect(),
                     coverage: two_d
                         .then(|| reach_coverage(&s.targets, &errors, REACHED, alpha).ok())
                         .flatten(),

@@ -92,6 +92,23 @@ impl Criterion for Efficiency {
     }
 }
 
+/// The feasibility criterion (17): weight 1 for a rollout that kept the plant's constraints
+/// ([`Rollout::feasible`]), 0 otherwise.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Feasible;
+
+impl Criterion for Feasible {
+    fn name(&self) -> &str {
+        "feasible"
+    }
+
+    fn weigh(&self, ep: &EpisodeView<'_>, weights: &mut [f64]) {
+        for (w, r) in weights.iter_mut().zip(ep.rollouts) {
+            *w = if r.feasible { 1.0 } else { 0.0 };
+        }
+    }
+}
+
 /// How a softmax criterion is normalised over the rollouts of an episode.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -321,6 +338,17 @@ mod tests {
         let mut w = vec![9.0; 3];
         InRegion::new("r", |x: &[f64]| x[0].abs() <= 0.3)
             .weigh(&view_of(&rollouts, &actions, &targets, &valid), &mut w);
+        assert_eq!(w, vec![1.0, 0.0, 1.0]);
+    }
+
+    #[test]
+    fn feasible_reads_the_rollouts_flag() {
+        let mut rollouts = vec![Rollout::outcome(vec![0.0]); 3];
+        rollouts[1].feasible = false;
+        let actions = vec![vec![0.0]; 3];
+        let valid = [true; 3];
+        let mut w = vec![9.0; 3];
+        Feasible.weigh(&view_of(&rollouts, &actions, &actions, &valid), &mut w);
         assert_eq!(w, vec![1.0, 0.0, 1.0]);
     }
 }

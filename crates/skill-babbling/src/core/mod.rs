@@ -15,7 +15,7 @@ pub use babbler::{
     BabblerState, BabblingParams, Control, EpisodeReport, Observer, SkillBabbler,
     SkillBabblerBuilder, StopReason, StopRule,
 };
-pub use criteria::{Criterion, Efficiency, EpisodeView, InRegion, Softmax, SoftmaxNorm};
+pub use criteria::{Criterion, Efficiency, EpisodeView, Feasible, InRegion, Softmax, SoftmaxNorm};
 pub use exploration::{ExplorationNoise, GaussianNoise};
 pub use model::{InverseModel, Learner, Samples};
 pub use plant::{ActionBounds, Plant, Rollout, Trajectory};

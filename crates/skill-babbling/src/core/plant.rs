@@ -49,20 +49,32 @@ impl Trajectory {
 }
 
 /// What one executed action produced.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Rollout {
     /// The observed outcome `x = f(y)` in task space.
     pub outcome: Vec<f64>,
     /// The motion that produced it, for plants that unroll actions in time (e.g. a DMP).
     pub trajectory: Option<Trajectory>,
+    /// Whether the execution kept the plant's constraints (no collision, joint ranges at every
+    /// step). Only a plant can tell, as a real robot reports a protective stop; the
+    /// [`Feasible`](super::Feasible) criterion (17) turns it into a weight. `true` for plants
+    /// without such constraints.
+    pub feasible: bool,
+}
+
+impl Default for Rollout {
+    fn default() -> Self {
+        Rollout::outcome(Vec::new())
+    }
 }
 
 impl Rollout {
-    /// A rollout with an outcome only.
+    /// A feasible rollout with an outcome only.
     pub fn outcome(outcome: Vec<f64>) -> Self {
         Rollout {
             outcome,
             trajectory: None,
+            feasible: true,
         }
     }
 }

@@ -48,7 +48,9 @@ pub struct ArmCapsules {
     pub upper_arm: f64,
     /// Forearm, elbow (frame 3) → wrist (frame 5): 0.05.
     pub forearm: f64,
-    /// Hand, wrist (frame 5) → tool point (frame 8), ending at the tool point: 0.04.
+    /// Hand, from the wrist (frame 5) towards the tool point (frame 8): 0.04. Its rounded end
+    /// *is* the tool point (the axis stops one radius short of it), as a gripper's fingertips
+    /// are, so that the tool can reach an object 4 cm above the floor without touching it.
     pub hand: f64,
 }
 
@@ -68,9 +70,26 @@ impl ArmCapsules {
         [
             (frames[0], frames[3], self.upper_arm),
             (frames[3], frames[5], self.forearm),
-            (frames[5], frames[FRAME_COUNT - 1], self.hand),
+            (
+                frames[5],
+                hand_end(frames[5], frames[FRAME_COUNT - 1], self.hand),
+                self.hand,
+            ),
         ]
     }
+}
+
+/// End of the hand capsule's axis: `radius` short of the tool point along the hand (the wrist
+/// itself if the hand is shorter than that).
+fn hand_end(wrist: [f64; 3], tool: [f64; 3], radius: f64) -> [f64; 3] {
+    let d: [f64; 3] = std::array::from_fn(|k| tool[k] - wrist[k]);
+    let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    let keep = if len > radius {
+        1.0 - radius / len
+    } else {
+        0.0
+    };
+    std::array::from_fn(|k| wrist[k] + keep * d[k])
 }
 
 impl Default for ArmCapsules {
@@ -335,7 +354,8 @@ mod tests {
         let frames = robot().frames(&[0.0; DOF]).unwrap();
         assert!((frames[FRAME_COUNT - 1][2] - (0.31 + 0.893)).abs() < 1e-12);
         assert!(cell.collides(&frames));
-        let expected = 0.78 - (0.31 + 0.893 + 0.04);
+        // The hand's rounded end is the tool point itself.
+        let expected = 0.78 - (0.31 + 0.893);
         assert!((cell.clearance(&frames) - expected).abs() < 1e-9);
     }
 

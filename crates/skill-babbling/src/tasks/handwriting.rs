@@ -180,6 +180,7 @@ impl Plant for ViaPointTask {
         Rollout {
             outcome,
             trajectory: Trajectory::new(d, out).ok(),
+            feasible: true,
         }
     }
 }

@@ -76,6 +76,10 @@ pub fn within_limits(q: &[f64]) -> bool {
 /// A homogeneous transform as a row-major 3×4 matrix (the last row is always `0 0 0 1`).
 type Frame = [[f64; 4]; 3];
 
+/// What an IK solve drives to zero: for the frames of a posture, the residual (target minus
+/// current) of M task coordinates and its Jacobian.
+type Residual<'a, const M: usize> = dyn Fn(&[Frame; DOF + 1]) -> ([f64; M], [[f64; DOF]; M]) + 'a;
+
 /// The KUKA LWR 4, described by where its shoulder (the DH base frame) stands in the world.
 ///
 /// The base is only translated, never rotated: the cell mounts the robot upright.
@@ -131,6 +135,18 @@ impl IkParams {
     }
 }
 
+/// A goal for [`Lwr4::ik_tool`]: where the tool point goes, which way the tool points, and
+/// optionally which vertical plane `y = elbow_y` the elbow lies in.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ToolGoal {
+    /// Target of the tool point, world coordinates (metres).
+    pub point: [f64; 3],
+    /// Direction from the tool tip to the flange (any length > 0).
+    pub axis: [f64; 3],
+    /// World y of the elbow, fixing the arm's swivel; `None` leaves it free.
+    pub elbow_y: Option<f64>,
+}
+
 /// What [`Lwr4::ik`] found: the best posture reached, whether or not it met the tolerance.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct IkSolution {
@@ -138,7 +154,8 @@ pub struct IkSolution {
     pub q: [f64; DOF],
     /// The tool point at `q`, in world coordinates.
     pub position: [f64; 3],
-    /// Distance from `position` to the target, in metres.
+    /// Distance from `position` to the target, in metres; for [`Lwr4::ik_axis`] the length of
+    /// the stacked residual of the tool point and the flange.
     pub error: f64,
     /// Iterations performed (0 when the start already met the tolerance).
     pub iterations: usize,
@@ -200,7 +217,7 @@ impl Lwr4 {
     /// Column i is `zᵢ₋₁ × (p − oᵢ₋₁)`: joint i turns about the z axis of frame i − 1.
     pub fn jacobian(&self, q: &[f64]) -> Result<[[f64; DOF]; 3]> {
         let chain = self.chain(q)?;
-        Ok(jacobian_of(&chain))
+        Ok(point_jacobian(&chain, tool_point_of(&chain[DOF])))
     }
 
     /// Position-only damped least-squares IK: a posture inside [`JOINT_LIMITS`] whose tool point
@@ -217,7 +234,71 @@ impl Lwr4 {
         let mut q = checked_posture("ik initial posture", q0)?;
         clamp_to_limits(&mut q);
 
-        let mut best = self.descend(target, q, params);
+        let goal = |chain: &[Frame; DOF + 1]| {
+            let p = tool_point_of(&chain[DOF]);
+            (sub(target, p), point_jacobian(chain, p))
+        };
+        self.solve(&goal, q, params)
+    }
+
+    /// IK for a [`ToolGoal`]: the tool point at `goal.point` with the flange at
+    /// `point + TOOL_LENGTH · axis/|axis|` (the axis points from the tool tip back along the
+    /// tool: up, for a tool pointing down), and optionally the elbow in the plane
+    /// `y = goal.elbow_y`. Without the elbow these are five constraints on seven joints, and the
+    /// rest (mainly the elbow's swivel) stays close to `q0` because damped least-squares steps
+    /// are of minimum norm; the elbow row fixes the swivel. Builds the bin-picking
+    /// demonstration. Same conventions and errors as [`Lwr4::ik`]; the axis must be non-zero.
+    pub fn ik_tool(&self, goal: &ToolGoal, q0: &[f64], params: &IkParams) -> Result<IkSolution> {
+        params.validate()?;
+        check::finite("ik target", &goal.point)?;
+        check::finite("ik tool axis", &goal.axis)?;
+        let len = norm(goal.axis);
+        if len < 1e-9 {
+            return Err(Error::setting(
+                "ik tool axis",
+                format!("{:?}", goal.axis),
+                "a non-zero vector",
+            ));
+        }
+        if let Some(y) = goal.elbow_y {
+            check::finite("ik elbow y", &[y])?;
+        }
+        let target = goal.point;
+        let flange_target: [f64; 3] =
+            std::array::from_fn(|k| target[k] + TOOL_LENGTH * goal.axis[k] / len);
+        let mut q = checked_posture("ik initial posture", q0)?;
+        clamp_to_limits(&mut q);
+        let residual = |chain: &[Frame; DOF + 1]| {
+            let p = tool_point_of(&chain[DOF]);
+            let f = origin(&chain[DOF]);
+            let (jp, jf) = (point_jacobian(chain, p), point_jacobian(chain, f));
+            let (ep, ef) = (sub(target, p), sub(flange_target, f));
+            // The elbow (frame 3) moves with joints 1 and 2 only; without a goal its row is zero,
+            // which the damping turns into a zero multiplier.
+            let (e_elbow, j_elbow) = match goal.elbow_y {
+                Some(y) => {
+                    let elbow = origin(&chain[3]);
+                    (y - elbow[1], point_jacobian_upto(chain, elbow, 3)[1])
+                }
+                None => (0.0, [0.0; DOF]),
+            };
+            (
+                [ep[0], ep[1], ep[2], ef[0], ef[1], ef[2], e_elbow],
+                [jp[0], jp[1], jp[2], jf[0], jf[1], jf[2], j_elbow],
+            )
+        };
+        self.solve(&residual, q, params)
+    }
+
+    /// [`Lwr4::descend`] from `q`, then from up to `params.restarts` fresh starts while it has not
+    /// converged; the best attempt wins.
+    fn solve<const M: usize>(
+        &self,
+        goal: &Residual<'_, M>,
+        q: [f64; DOF],
+        params: &IkParams,
+    ) -> Result<IkSolution> {
+        let mut best = self.descend(goal, q, params);
         let mut iterations = best.iterations;
         let mut starts = SplitMix64(0x4b55_4b41_4c57_5234);
         for _ in 0..params.restarts {
@@ -228,7 +309,7 @@ impl Lwr4 {
                 let (lo, hi) = JOINT_LIMITS[i];
                 lo + (hi - lo) * starts.unit()
             });
-            let attempt = self.descend(target, start, params);
+            let attempt = self.descend(goal, start, params);
             iterations += attempt.iterations;
             if attempt.error < best.error {
                 best = attempt;
@@ -239,11 +320,17 @@ impl Lwr4 {
     }
 
     /// One damped least-squares descent from `q` (inside the limits), Levenberg-Marquardt style:
-    /// steps that do not reduce the error are rejected and the damping raised.
-    fn descend(&self, target: [f64; 3], mut q: [f64; DOF], params: &IkParams) -> IkSolution {
+    /// steps that do not reduce the error are rejected and the damping raised. `goal` gives the
+    /// residual (target minus current) and its Jacobian for a chain of frames.
+    fn descend<const M: usize>(
+        &self,
+        goal: &Residual<'_, M>,
+        mut q: [f64; DOF],
+        params: &IkParams,
+    ) -> IkSolution {
         let mut chain = self.chain_of(&q);
-        let mut error = sub(target, tool_point_of(&chain[DOF]));
-        let mut distance = norm(error);
+        let (mut error, mut jac) = goal(&chain);
+        let mut distance = norm_n(&error);
         let mut damping = params.damping;
         let mut iterations = 0;
         // A damping this large means no step improves: a local minimum or an unreachable target.
@@ -254,15 +341,15 @@ impl Lwr4 {
         let mut checkpoint = distance;
         while distance > params.tolerance && iterations < params.max_iterations {
             iterations += 1;
-            let jac = jacobian_of(&chain);
             let candidate = dls_step(&q, &jac, error, damping, params.max_step);
             let next_chain = self.chain_of(&candidate);
-            let next_error = sub(target, tool_point_of(&next_chain[DOF]));
-            let next_distance = norm(next_error);
+            let (next_error, next_jac) = goal(&next_chain);
+            let next_distance = norm_n(&next_error);
             if next_distance < distance {
                 q = candidate;
                 chain = next_chain;
                 error = next_error;
+                jac = next_jac;
                 distance = next_distance;
                 // Successful steps relax the damping back towards the user's value (faster
                 // Gauss-Newton convergence near the solution).
@@ -354,10 +441,10 @@ fn clamp_to_limits(q: &mut [f64; DOF]) {
 /// One DLS step from `q` towards reducing `error`, scaled to `max_step` and clamped to the
 /// limits. Joints sitting at a limit that the step would push further out are frozen (their
 /// Jacobian column zeroed) and the step recomputed, so the free joints do the work.
-fn dls_step(
+fn dls_step<const M: usize>(
     q: &[f64; DOF],
-    jac: &[[f64; DOF]; 3],
-    error: [f64; 3],
+    jac: &[[f64; DOF]; M],
+    error: [f64; M],
     damping: f64,
     max_step: f64,
 ) -> [f64; DOF] {
@@ -401,41 +488,61 @@ fn dls_step(
 }
 
 /// `Jᵀ (J Jᵀ + λ² I)⁻¹ e`: the damped least-squares joint step for task-space error `e`.
-fn dls_direction(jac: &[[f64; DOF]; 3], error: [f64; 3], damping: f64) -> [f64; DOF] {
-    let mut jjt = [[0.0; 3]; 3];
-    for r in 0..3 {
-        for c in 0..3 {
+fn dls_direction<const M: usize>(
+    jac: &[[f64; DOF]; M],
+    error: [f64; M],
+    damping: f64,
+) -> [f64; DOF] {
+    let mut jjt = [[0.0; M]; M];
+    for r in 0..M {
+        for c in 0..M {
             jjt[r][c] = (0..DOF).map(|k| jac[r][k] * jac[c][k]).sum();
         }
         jjt[r][r] += damping * damping;
     }
-    // J Jᵀ + λ² I is symmetric positive definite for λ > 0, so the solve cannot fail.
-    let w = solve3(&jjt, error);
+    let w = solve_spd(jjt, error);
     let mut dq = [0.0; DOF];
     for (k, v) in dq.iter_mut().enumerate() {
-        *v = (0..3).map(|r| jac[r][k] * w[r]).sum();
+        *v = (0..M).map(|r| jac[r][k] * w[r]).sum();
     }
     dq
 }
 
-/// Solves the 3×3 system `m x = b` by Cramer's rule (m is well conditioned by the damping).
-fn solve3(m: &[[f64; 3]; 3], b: [f64; 3]) -> [f64; 3] {
-    let det3 = |c0: [f64; 3], c1: [f64; 3], c2: [f64; 3]| dot(c0, cross(c1, c2));
-    let col = |j: usize| [m[0][j], m[1][j], m[2][j]];
-    let (c0, c1, c2) = (col(0), col(1), col(2));
-    let det = det3(c0, c1, c2);
-    [
-        det3(b, c1, c2) / det,
-        det3(c0, b, c2) / det,
-        det3(c0, c1, b) / det,
-    ]
+/// Solves `m x = b` for a symmetric positive definite `m` by Cholesky: J Jᵀ + λ² I is SPD for
+/// λ > 0, so the factorisation cannot fail (at most 6 × 6 here, not worth a matrix crate).
+fn solve_spd<const M: usize>(mut m: [[f64; M]; M], b: [f64; M]) -> [f64; M] {
+    for j in 0..M {
+        let d = (m[j][j] - (0..j).map(|k| m[j][k] * m[j][k]).sum::<f64>()).sqrt();
+        m[j][j] = d;
+        for i in j + 1..M {
+            m[i][j] = (m[i][j] - (0..j).map(|k| m[i][k] * m[j][k]).sum::<f64>()) / d;
+        }
+    }
+    let mut x = b;
+    for i in 0..M {
+        x[i] = (x[i] - (0..i).map(|k| m[i][k] * x[k]).sum::<f64>()) / m[i][i];
+    }
+    for i in (0..M).rev() {
+        x[i] = (x[i] - (i + 1..M).map(|k| m[k][i] * x[k]).sum::<f64>()) / m[i][i];
+    }
+    x
 }
 
-/// Column i of the positional Jacobian is `zᵢ₋₁ × (p − oᵢ₋₁)` (revolute joints about DH z axes).
-fn jacobian_of(chain: &[Frame; DOF + 1]) -> [[f64; DOF]; 3] {
-    let p = tool_point_of(&chain[DOF]);
+/// Euclidean length of an M-vector.
+fn norm_n<const M: usize>(a: &[f64; M]) -> f64 {
+    a.iter().map(|v| v * v).sum::<f64>().sqrt()
+}
+
+/// Positional Jacobian of the point `p` fixed to frame 7 (the tool point, the flange):
+/// column i is `zᵢ₋₁ × (p − oᵢ₋₁)` (revolute joints about DH z axes).
+fn point_jacobian(chain: &[Frame; DOF + 1], p: [f64; 3]) -> [[f64; DOF]; 3] {
+    point_jacobian_upto(chain, p, DOF)
+}
+
+/// [`point_jacobian`] of a point fixed to frame `frame`: joints after it do not move it.
+fn point_jacobian_upto(chain: &[Frame; DOF + 1], p: [f64; 3], frame: usize) -> [[f64; DOF]; 3] {
     let mut jac = [[0.0; DOF]; 3];
-    for (i, frame) in chain.iter().take(DOF).enumerate() {
+    for (i, frame) in chain.iter().take(frame).enumerate() {
         let z = [frame[0][2], frame[1][2], frame[2][2]];
         let column = cross(z, sub(p, origin(frame)));
         for (row, v) in jac.iter_mut().zip(column) {
@@ -646,6 +753,39 @@ mod tests {
             iterations as f64 / cases as f64
         );
         assert!(hits * 100 >= 95 * cases, "{hits}/{cases}");
+    }
+
+    #[test]
+    fn kuka_ik_tool_meets_point_axis_and_elbow_plane() {
+        let robot = Lwr4::in_cell(SHOULDER_HEIGHT).unwrap();
+        let q0 = [0.1, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0];
+        let axis = [0.2, 0.1, 1.0];
+        for elbow_y in [None, Some(0.05)] {
+            let goal = ToolGoal {
+                point: [0.5, 0.05, 0.2],
+                axis,
+                elbow_y,
+            };
+            let sol = robot.ik_tool(&goal, &q0, &IkParams::default()).unwrap();
+            assert!(sol.converged, "{sol:?}");
+            let f = robot.frames(&sol.q).unwrap();
+            let tool = f[FRAME_COUNT - 1];
+            assert!(norm(sub(tool, goal.point)) < 1e-4);
+            // The flange lies along the requested axis, TOOL_LENGTH from the tip.
+            let dir = sub(f[DOF], tool);
+            let n = norm(axis);
+            let along = dot(dir, axis) / n;
+            assert!((along - TOOL_LENGTH).abs() < 1e-4, "{along}");
+            if let Some(y) = elbow_y {
+                assert!((f[3][1] - y).abs() < 1e-4, "elbow y {}", f[3][1]);
+            }
+        }
+        let bad = ToolGoal {
+            point: [0.5, 0.0, 0.2],
+            axis: [0.0; 3],
+            elbow_y: None,
+        };
+        assert!(robot.ik_tool(&bad, &q0, &IkParams::default()).is_err());
     }
 
     #[test]
