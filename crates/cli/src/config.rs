@@ -17,6 +17,8 @@ pub enum Experiment {
     ArmHeight,
     /// Sect. 5.2: DMP handwriting motions through parameterized via points.
     ViaPoints,
+    /// Sect. 5.3: a 7-joint KUKA LWR picking from a bin without collisions.
+    BinPicking,
 }
 
 impl Experiment {
@@ -26,6 +28,7 @@ impl Experiment {
             Experiment::PlanarArm => "planar-arm",
             Experiment::ArmHeight => "arm-height",
             Experiment::ViaPoints => "via-points",
+            Experiment::BinPicking => "bin-picking",
         }
     }
 }
@@ -121,6 +124,36 @@ impl Default for ViaSettings {
     }
 }
 
+/// Settings of the bin-picking task (`[bin]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BinSettings {
+    /// α of the path-length softmax over the joint-space path of each rollout; 0 switches it off.
+    pub path_alpha: f64,
+    /// Normalisation of that softmax: "max" (best rollout gets 1) or "sum".
+    pub path_norm: SoftmaxNorm,
+    /// Exploration noise of each shape weight relative to std(ω) of the demonstration.
+    pub weight_noise: f64,
+    /// Exploration noise of each goal joint, radians.
+    pub goal_noise: f64,
+    /// Scale the ELM's inputs to the bin ((x − centre) / 0.15 m), as SPEC 2 asks; false feeds
+    /// raw metres.
+    pub scale_inputs: bool,
+}
+
+impl Default for BinSettings {
+    fn default() -> Self {
+        use skill_babbling::tasks::bin_picking::{GOAL_NOISE, WEIGHT_NOISE};
+        BinSettings {
+            path_alpha: 1.0,
+            path_norm: SoftmaxNorm::Max,
+            weight_noise: WEIGHT_NOISE,
+            goal_noise: GOAL_NOISE,
+            scale_inputs: true,
+        }
+    }
+}
+
 /// Every setting of one run. Written back, fully resolved, as `settings.toml`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -163,6 +196,9 @@ pub struct Config {
     /// The demonstration and criteria of the via-point task (via-points only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub via: Option<ViaSettings>,
+    /// The criteria and noise of the bin-picking task (bin-picking only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bin: Option<BinSettings>,
     /// The learner.
     pub learner: LearnerKind,
     /// ELM settings.
@@ -197,6 +233,7 @@ impl Config {
             dof: None,
             start: None,
             via: None,
+            bin: None,
             learner: LearnerKind::Elm,
             elm: ElmParams::default(),
             llm: LlmParams::default(),
@@ -225,6 +262,16 @@ impl Config {
                 eval_every: 50,
                 checkpoint_every: 500,
                 via: Some(ViaSettings::default()),
+                ..common
+            },
+            Experiment::BinPicking => Config {
+                episodes: 5000,
+                rollouts: 10,
+                gamma: 0.02,
+                eval_every: 100,
+                checkpoint_every: 500,
+                parallel: true,
+                bin: Some(BinSettings::default()),
                 ..common
             },
         };
@@ -307,9 +354,36 @@ impl Config {
                 via.count = Some(task.via_points().len());
                 self.sigma_act.get_or_insert(task.paper_sigma_act());
             }
+            Experiment::BinPicking => {
+                if self.dof.is_some() || self.start.is_some() {
+                    bail!("settings `dof` and `start` do not apply to bin-picking");
+                }
+                if self.sigma_act.is_some() {
+                    bail!(
+                        "setting `sigma_act` does not apply to bin-picking, whose noise is \
+                         diagonal: set `[bin] weight_noise` (× std(ω)) and `goal_noise` (rad)"
+                    );
+                }
+                let bin = self.bin.get_or_insert_with(BinSettings::default);
+                if bin.scale_inputs && self.elm.input_scaling.is_none() {
+                    self.elm.input_scaling = Some(crate::task::bin_task()?.input_scaling());
+                }
+                for (name, v) in [
+                    ("bin.path_alpha", bin.path_alpha),
+                    ("bin.weight_noise", bin.weight_noise),
+                    ("bin.goal_noise", bin.goal_noise),
+                ] {
+                    if !(v.is_finite() && v >= 0.0) {
+                        bail!("invalid setting `{name}` = {v}: must be a finite number >= 0");
+                    }
+                }
+            }
         }
         if self.experiment != Experiment::ViaPoints && self.via.is_some() {
             bail!("the `[via]` settings apply to via-points only");
+        }
+        if self.experiment != Experiment::BinPicking && self.bin.is_some() {
+            bail!("the `[bin]` settings apply to bin-picking only");
         }
         self.sigma_task.get_or_insert(0.75 * self.gamma);
         if let (Some(v), true) = (
@@ -346,7 +420,11 @@ impl Config {
         }
         positive("gamma", self.gamma)?;
         positive("sigma_task", self.sigma_task.unwrap_or(f64::NAN))?;
-        let sa = self.sigma_act.unwrap_or(f64::NAN);
+        // Bin picking has a diagonal noise in `[bin]` and no σ_act.
+        let sa = match (self.experiment, self.sigma_act) {
+            (Experiment::BinPicking, None) => 0.0,
+            (_, s) => s.unwrap_or(f64::NAN),
+        };
         if !(sa.is_finite() && sa >= 0.0) {
             bail!("invalid setting `sigma_act` = {sa}: must be a finite number >= 0");
         }
@@ -451,6 +529,39 @@ mod tests {
             let msg = format!("{err:#}");
             assert!(msg.contains(name), "`{text}` gave `{msg}`");
         }
+    }
+
+    #[test]
+    fn bin_picking_preset_and_its_checks() {
+        let c = Config::preset(Experiment::BinPicking).resolve().unwrap();
+        assert_eq!((c.rollouts, c.gamma, c.episodes), (10, 0.02, 5000));
+        assert_eq!(c.sigma_act, None);
+        let s = c
+            .elm
+            .input_scaling
+            .as_ref()
+            .expect("inputs scaled to the bin");
+        assert_eq!(s.half_width, vec![0.15; 3]);
+        assert!((s.centre[0] - 0.48).abs() < 1e-12);
+        let back = Config::from_toml(Experiment::BinPicking, &c.to_toml().unwrap()).unwrap();
+        assert_eq!(back.resolve().unwrap(), c);
+        for (text, name) in [
+            ("sigma_act = 0.1", "sigma_act"),
+            ("[bin]\ngoal_noise = -1.0", "bin.goal_noise"),
+            ("[bin]\nweight_noise = nan", "bin.weight_noise"),
+            ("[bin]\npath_alpha = inf", "bin.path_alpha"),
+            ("[bin]\npath_alfa = 1.0", "path_alfa"),
+            ("dof = 3", "dof"),
+        ] {
+            let err = Config::from_toml(Experiment::BinPicking, text)
+                .and_then(Config::resolve)
+                .expect_err(text);
+            assert!(format!("{err:#}").contains(name), "`{text}` gave `{err:#}`");
+        }
+        let err = Config::from_toml(Experiment::PlanarArm, "[bin]\npath_alpha = 1.0")
+            .and_then(Config::resolve)
+            .unwrap_err();
+        assert!(format!("{err:#}").contains("[bin]"), "{err:#}");
     }
 
     #[test]

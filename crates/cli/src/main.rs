@@ -135,9 +135,14 @@ enum Command {
     Query {
         /// A run's output folder (holding skill.json).
         dir: PathBuf,
-        /// The target, comma-separated (e.g. 0.5,0.3 for the planar arm).
-        #[arg(long, allow_hyphen_values = true)]
-        target: String,
+        /// The target, comma-separated (e.g. 0.5,0.3 for the planar arm, 0.45,0.05,0.1 for
+        /// bin picking).
+        #[arg(long, allow_hyphen_values = true, required_unless_present = "posture")]
+        target: Option<String>,
+        /// Instead of a target, a joint vector of the bin-picking robot (7 comma-separated
+        /// angles in radians): where its tool is and whether it collides.
+        #[arg(long, allow_hyphen_values = true, conflicts_with = "target")]
+        posture: Option<String>,
         /// Print JSON instead of text.
         #[arg(long)]
         json: bool,
@@ -402,9 +407,24 @@ fn real_main() -> Result<()> {
             println!("  took {:.1} s", started.elapsed().as_secs_f64());
             Ok(())
         }
-        Command::Query { dir, target, json } => {
+        Command::Query {
+            dir,
+            target,
+            posture,
+            json,
+        } => {
             let skill = skill::Skill::load(&dir)?;
-            let answer = skill.query(&skill::parse_target(&target)?)?;
+            if let Some(q) = posture {
+                let answer = skill.posture(&skill::parse_values("--posture", &q)?)?;
+                if json {
+                    println!("{}", serde_json::to_string_pretty(&answer)?);
+                } else {
+                    skill::print_posture(&answer);
+                }
+                return Ok(());
+            }
+            let target = target.expect("clap requires --target without --posture");
+            let answer = skill.query(&skill::parse_values("--target", &target)?)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&answer)?);
             } else {

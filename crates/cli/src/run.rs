@@ -64,6 +64,10 @@ pub struct Summary {
     pub learner: String,
     /// The last evaluation (reaching errors in metres per test set).
     pub final_evaluation: Option<Evaluation>,
+    /// The same evaluation of the task's fixed baseline, where it has one (bin picking: the
+    /// demonstration's DMP with an IK goal).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub baseline_evaluation: Option<Evaluation>,
     /// Time per episode of the algorithm alone (evaluation and output excluded), microseconds.
     pub time_per_episode_us: Option<ErrorStats>,
     /// Sum of the algorithm's time over all episodes, seconds.
@@ -98,9 +102,10 @@ pub fn run(config: Config, opts: &RunOptions) -> Result<Summary> {
     .initial_action(task.y_ini.clone())
     .rollouts(config.rollouts)
     .sigma_task(config.sigma_task.expect("resolved"))
-    .noise(GaussianNoise::isotropic(
-        config.sigma_act.expect("resolved"),
-    )?)
+    .noise(match task.noise.clone() {
+        Some(sigmas) => GaussianNoise::diagonal(sigmas)?,
+        None => GaussianNoise::isotropic(config.sigma_act.expect("resolved"))?,
+    })
     .parallel(config.parallel)
     .seed(config.seed);
     let mut babbler: Babbler<'_> = criteria
@@ -113,6 +118,13 @@ pub fn run(config: Config, opts: &RunOptions) -> Result<Summary> {
     }
     if let Some(sample) = task.workspace_sample.clone() {
         evaluator = evaluator.with_workspace_coverage(sample, config.gamma);
+    }
+    let baseline_evaluation = task
+        .baseline
+        .as_deref()
+        .map(|b| evaluator.evaluate(plant, b, None, 0));
+    if let Some(b) = &baseline_evaluation {
+        write_json(&out.join("baseline.json"), b)?;
     }
     let mut elapsed_us = Vec::new();
 
@@ -187,6 +199,7 @@ pub fn run(config: Config, opts: &RunOptions) -> Result<Summary> {
         prototypes: babbler.workspace().len(),
         learner: describe(&config),
         final_evaluation: observer.evaluator.latest().cloned(),
+        baseline_evaluation,
         time_per_episode_us: error_stats(&observer.elapsed_us),
         algorithm_seconds: observer.elapsed_us.iter().sum::<f64>() * 1e-6,
     };
@@ -288,8 +301,13 @@ impl RunObserver {
             .latest()
             .and_then(|e| e.sets.first())
             .map(|s| {
+                let free = s
+                    .rollout_metrics
+                    .get("collision_free")
+                    .map(|f| format!("  collision-free {:.0} %", 100.0 * f))
+                    .unwrap_or_default();
                 format!(
-                    "  median error {:.2} cm ({})",
+                    "  median error {:.2} cm ({}){free}",
                     100.0 * s.error.median,
                     s.name
                 )
@@ -398,17 +416,31 @@ pub fn print_summary(summary: &Summary, out: &Path) {
         summary.stop_reason,
         summary.prototypes
     );
-    if let Some(ev) = &summary.final_evaluation {
+    let print_sets = |who: &str, ev: &Evaluation| {
         for s in &ev.sets {
             println!(
-                "  reaching error on {:<12} median {:.2} cm, mean {:.2} cm, quartiles [{:.2}, {:.2}] cm",
+                "  {who}reaching error on {:<12} median {:.2} cm, mean {:.2} cm, quartiles [{:.2}, {:.2}] cm",
                 s.name,
                 100.0 * s.error.median,
                 100.0 * s.error.mean,
                 100.0 * s.error.p25,
                 100.0 * s.error.p75
             );
+            if let Some(free) = s.rollout_metrics.get("collision_free") {
+                let n = s.error.count;
+                println!(
+                    "  {who}collision-free motions {:.0} % ({} of {n})",
+                    100.0 * free,
+                    (free * n as f64).round()
+                );
+            }
         }
+    };
+    if let Some(ev) = &summary.final_evaluation {
+        print_sets("", ev);
+    }
+    if let Some(ev) = &summary.baseline_evaluation {
+        print_sets("baseline: ", ev);
     }
     if let Some(t) = &summary.time_per_episode_us {
         println!(

@@ -10,6 +10,7 @@ use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use skill_babbling::core::{InverseModel, Prototypes, WorkspaceModel};
 use skill_babbling::metrics::{execute, outcome_error};
+use skill_babbling::tasks::bin_picking;
 use std::path::Path;
 
 const FORMAT: &str = "skill-babbling/skill";
@@ -45,6 +46,24 @@ pub struct Answer {
     pub nearest_prototype: f64,
     /// Radius γ of the workspace model's spheres.
     pub gamma: f64,
+    /// Whether the motion kept the plant's constraints (bin picking: no collision and inside the
+    /// joint ranges at every step).
+    pub feasible: bool,
+}
+
+/// The answer to `query --posture` (bin picking).
+#[derive(Serialize)]
+pub struct PostureAnswer {
+    /// The joint angles, radians.
+    pub posture: Vec<f64>,
+    /// The tool point there, metres.
+    pub tool_point: Vec<f64>,
+    /// Smallest distance of the robot's capsules to the cell (negative: penetration), metres.
+    pub clearance: f64,
+    /// Whether the posture is free of collisions.
+    pub collision_free: bool,
+    /// Whether the tool point lies inside the bin.
+    pub in_bin: bool,
 }
 
 impl Skill {
@@ -115,7 +134,8 @@ impl Skill {
         }
         let plant = Task::plant(&self.settings)?;
         let mut action = vec![0.0; plant.action_dim()];
-        let reached = execute(&*plant, &self.model, target, &mut action).outcome;
+        let rollout = execute(&*plant, &self.model, target, &mut action);
+        let (reached, feasible) = (rollout.outcome, rollout.feasible);
         // The same error as the evaluation: per via point (16) for via-point skills, else (8).
         let point_dim = (self.settings.experiment == Experiment::ViaPoints).then_some(2);
         let error = outcome_error(&reached, target, point_dim);
@@ -127,17 +147,41 @@ impl Skill {
             inside_workspace: self.workspace.contains(target),
             nearest_prototype: self.workspace.nearest_distance(target),
             gamma: self.workspace.radius(),
+            feasible,
+        })
+    }
+
+    /// Where the bin-picking robot's tool is at posture `q`, and whether it collides. A joint
+    /// vector of the wrong length, non-finite or outside the joint ranges is an error.
+    pub fn posture(&self, q: &[f64]) -> Result<PostureAnswer> {
+        if self.settings.experiment != Experiment::BinPicking {
+            bail!(
+                "--posture applies to bin-picking skills; this is a {} skill (use --target)",
+                self.settings.experiment.name()
+            );
+        }
+        bin_picking::check_posture(q)?;
+        let task = crate::task::bin_task()?;
+        let frames = task.robot().frames(q)?;
+        let tool = frames[frames.len() - 1];
+        Ok(PostureAnswer {
+            posture: q.to_vec(),
+            tool_point: tool.to_vec(),
+            clearance: task.cell().clearance(&frames),
+            collision_free: !task.cell().collides(&frames),
+            in_bin: task.cell().in_bin(tool),
         })
     }
 }
 
-/// Parses `--target 0.5,0.3`.
-pub fn parse_target(text: &str) -> Result<Vec<f64>> {
+/// Parses comma-separated numbers given to `flag`, e.g. `--target 0.5,0.3`.
+pub fn parse_values(flag: &str, text: &str) -> Result<Vec<f64>> {
     text.split(',')
         .map(|s| {
             s.trim().parse::<f64>().map_err(|_| {
                 anyhow::anyhow!(
-                    "--target `{text}`: `{}` is not a number (expected e.g. 0.5,0.3)",
+                    "{flag} `{text}`: `{}` is not a number (expected comma-separated numbers, \
+                     e.g. 0.5,0.3)",
                     s.trim()
                 )
             })
@@ -166,5 +210,27 @@ pub fn print_answer(a: &Answer) {
         },
         a.nearest_prototype,
         a.gamma
+    );
+    if !a.feasible {
+        println!("motion     COLLIDES or leaves the joint ranges");
+    }
+}
+
+/// Prints a posture check for a person.
+pub fn print_posture(a: &PostureAnswer) {
+    println!("posture    ({})", fmt(&a.posture));
+    println!(
+        "tool point ({}){}",
+        fmt(&a.tool_point),
+        if a.in_bin { "  inside the bin" } else { "" }
+    );
+    println!(
+        "clearance  {:.4} m: {}",
+        a.clearance,
+        if a.collision_free {
+            "collision-free"
+        } else {
+            "COLLIDES with the cell"
+        }
     );
 }

@@ -2,12 +2,14 @@
 
 use crate::config::{Config, Experiment, HeightStart, ViaSettings};
 use anyhow::{Result, anyhow, bail};
-use skill_babbling::core::{Criterion, Plant};
+use skill_babbling::core::{Criterion, Feasible, InverseModel, Plant};
 use skill_babbling::coverage::WorkspaceCoverage;
 use skill_babbling::dmp::DmpParams;
 use skill_babbling::evaluation::RolloutMetric;
 use skill_babbling::evaluation::TestSet;
+use skill_babbling::tasks::bin_picking::BinPicking;
 use skill_babbling::tasks::handwriting::ViaPointTask;
+use skill_babbling::tasks::kuka::DOF;
 use skill_babbling::tasks::lasa;
 use skill_babbling::tasks::planar_arm::{ArmHeight, PlanarArm, height_targets, paper_workspace};
 use skill_babbling::tasks::via_points::{Shape, builtin_demo};
@@ -26,6 +28,10 @@ pub struct Task {
     pub criteria: Vec<Box<dyn Criterion>>,
     /// Figures of merit of each test rollout, reported with the errors.
     pub rollout_metrics: Vec<RolloutMetric>,
+    /// A diagonal exploration noise, one σ per action dimension (else σ_act, isotropic).
+    pub noise: Option<Vec<f64>>,
+    /// A fixed model to evaluate once beside the learned one (bin picking: the IK baseline).
+    pub baseline: Option<Box<dyn InverseModel>>,
 }
 
 impl Task {
@@ -42,6 +48,8 @@ impl Task {
                     plant: Box::new(arm),
                     criteria: Vec::new(),
                     rollout_metrics: Vec::new(),
+                    noise: None,
+                    baseline: None,
                 }
             }
             Experiment::ArmHeight => {
@@ -56,6 +64,8 @@ impl Task {
                     plant: Box::new(task),
                     criteria: Vec::new(),
                     rollout_metrics: Vec::new(),
+                    noise: None,
+                    baseline: None,
                 }
             }
             Experiment::ViaPoints => {
@@ -79,6 +89,32 @@ impl Task {
                     rollout_metrics: vec![RolloutMetric::new("relative_jerk", move |r| {
                         jerk(r) / demo_jerk
                     })],
+                    noise: None,
+                    baseline: None,
+                    plant: Box::new(task),
+                }
+            }
+            Experiment::BinPicking => {
+                let bin = config.bin.clone().unwrap_or_default();
+                let task = bin_task()?;
+                let mut criteria: Vec<Box<dyn Criterion>> = vec![Box::new(task.region_criterion())];
+                if bin.path_alpha > 0.0 {
+                    criteria.push(Box::new(
+                        task.path_length_criterion(bin.path_alpha, bin.path_norm)?,
+                    ));
+                }
+                criteria.push(Box::new(Feasible));
+                let n = task.dmp().n_parameters(false);
+                let mut noise = vec![bin.weight_noise * task.dmp().std_of_weights(); n];
+                noise.extend([bin.goal_noise; DOF]);
+                Task {
+                    y_ini: task.initial_action(),
+                    test_sets: vec![task.test_set()],
+                    workspace_sample: None,
+                    criteria,
+                    rollout_metrics: vec![RolloutMetric::collision_free()],
+                    noise: Some(noise),
+                    baseline: Some(Box::new(task.baseline())),
                     plant: Box::new(task),
                 }
             }
@@ -91,8 +127,14 @@ impl Task {
             Experiment::PlanarArm => Box::new(PlanarArm::paper(config.dof.unwrap_or(10))?),
             Experiment::ArmHeight => Box::new(ArmHeight::new()),
             Experiment::ViaPoints => Box::new(via_task(&config.via.clone().unwrap_or_default())?),
+            Experiment::BinPicking => Box::new(bin_task()?),
         })
     }
+}
+
+/// The bin-picking task of the paper: its cell, robot, demonstration and DMP (G = 10).
+pub fn bin_task() -> Result<BinPicking> {
+    Ok(BinPicking::paper(&DmpParams::default())?)
 }
 
 /// Built-in shape names and the LASA shapes of the paper, with their numbers of via points.

@@ -25,6 +25,12 @@ pub struct Spread {
     pub p25: f64,
     /// 75th percentile over trials.
     pub p75: f64,
+    /// Smallest value over trials (e.g. the worst trial's collision-free share).
+    #[serde(default)]
+    pub min: f64,
+    /// Largest value over trials (e.g. the worst trial's error).
+    #[serde(default)]
+    pub max: f64,
 }
 
 impl Spread {
@@ -36,6 +42,8 @@ impl Spread {
             median: percentile(&v, 0.5),
             p25: percentile(&v, 0.25),
             p75: percentile(&v, 0.75),
+            min: v[0],
+            max: v[v.len() - 1],
         }
     }
 }
@@ -60,6 +68,9 @@ pub struct Aggregate {
     pub sets: Vec<String>,
     /// One entry per evaluation point reached by every trial.
     pub points: Vec<AggregatePoint>,
+    /// The task's fixed baseline, evaluated once (the same in every trial: it does not learn).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub baseline: Option<Evaluation>,
 }
 
 /// The seed of trial `i` (0-based) for a base seed: consecutive, so that a trial is easy to
@@ -215,11 +226,16 @@ pub fn aggregate(dirs: &[PathBuf], seeds: Vec<u64>, learner: String) -> Result<A
             }
         })
         .collect();
+    let baseline = match dirs.first().map(|d| d.join("baseline.json")) {
+        Some(path) if path.exists() => Some(crate::files::read_json(&path, "baseline evaluation")?),
+        _ => None,
+    };
     Ok(Aggregate {
         learner,
         seeds,
         sets,
         points,
+        baseline,
     })
 }
 
@@ -251,7 +267,15 @@ pub fn print_aggregate(a: &Aggregate, out: &Path) {
             p.episode
         );
         for (name, v) in &p.metrics {
-            if name.ends_with(".median")
+            if name.ends_with(".collision_free") {
+                println!(
+                    "    {name:<22} {:.1} % [{:.1}, {:.1}], worst trial {:.1} %",
+                    100.0 * v.median,
+                    100.0 * v.p25,
+                    100.0 * v.p75,
+                    100.0 * v.min
+                );
+            } else if name.ends_with(".median")
                 || name.ends_with(".mean")
                 || name.contains("coverage")
                 || name == "prototypes"
@@ -268,6 +292,18 @@ pub fn print_aggregate(a: &Aggregate, out: &Path) {
                     scale * v.p75
                 );
             }
+        }
+    }
+    if let Some(b) = &a.baseline {
+        for s in &b.sets {
+            let free = s.rollout_metrics.get("collision_free");
+            println!(
+                "  baseline on {}: median error {:.2} cm{}",
+                s.name,
+                100.0 * s.error.median,
+                free.map(|f| format!(", collision-free {:.1} %", 100.0 * f))
+                    .unwrap_or_default()
+            );
         }
     }
     println!("  results in {}", out.display());

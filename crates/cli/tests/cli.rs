@@ -467,3 +467,70 @@ fn via_points_run_query_and_figures() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn bin_picking_run_baseline_and_queries() {
+    let dir = tmp("bin");
+    let d = dir.to_str().unwrap();
+    let config = tmp("bin-config.toml");
+    std::fs::write(&config, "eval_every = 20\n").unwrap();
+    let o = run(&[
+        "run",
+        "bin-picking",
+        "--episodes",
+        "40",
+        "--out",
+        d,
+        "--config",
+        config.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains("collision-free motions"), "{out}");
+    assert!(out.contains("baseline: collision-free motions"), "{out}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let set = &summary["final_evaluation"]["sets"][0];
+    assert_eq!(set["name"], "bin4x4x4");
+    assert_eq!(set["error"]["count"], 64);
+    let free = set["rollout_metrics"]["collision_free"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&free));
+    let base = summary["baseline_evaluation"]["sets"][0]["rollout_metrics"]["collision_free"]
+        .as_f64()
+        .unwrap();
+    // The naive IK baseline collides in the transit for many targets.
+    assert!(base < 0.5, "baseline collision-free share {base}");
+    assert!(dir.join("baseline.json").exists());
+    let settings = std::fs::read_to_string(dir.join("settings.toml")).unwrap();
+    assert!(settings.contains("[elm.input_scaling]"), "{settings}");
+
+    // Inside the bin: near the demonstration's goal, explored in the first episodes.
+    let o = run(&["query", d, "--target", "0.48,0,0.16", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let a: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(a["action"].as_array().unwrap().len(), 77);
+    assert_eq!(a["inside_workspace"], true);
+    // Far outside the bin: reported as unexplored.
+    let o = run(&["query", d, "--target", "0.9,0.4,0.6"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("OUTSIDE"), "{}", stdout(&o));
+    // Postures: a valid one answers, bad ones are errors that name the problem.
+    let o = run(&["query", d, "--posture", "0,0.5,0,-1.2,0,0.8,0", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let p: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(p["tool_point"].as_array().unwrap().len(), 3);
+    assert_rejected(
+        &run(&["query", d, "--posture", "0,0.5,0"]),
+        &["joint vector", "7"],
+    );
+    assert_rejected(
+        &run(&["query", d, "--posture", "0,0.5,0,-1.2,0,0.8,4"]),
+        &["joint 7", "4"],
+    );
+    assert_rejected(
+        &run(&["query", d, "--posture", "0,0.5,x,-1.2,0,0.8,0"]),
+        &["--posture", "x"],
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_file(&config);
+}
