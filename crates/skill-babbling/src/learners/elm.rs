@@ -597,6 +597,31 @@ impl InverseModel for Elm {
             RlsUpdate::Sequential => self.learn_sequential(samples),
         }
         self.samples_seen += samples.len() as u64;
+        clear_upper_simd_state();
+    }
+}
+
+/// Clears the upper halves of the vector registers after faer's wide kernels.
+///
+/// Measured on this project's AVX-512 machine: after an RLS update, ordinary (SSE-encoded)
+/// code such as a bin-picking rollout ran 10-17× slower (22 µs → 360-390 µs) until some AVX
+/// code happened to clear the state, because every SSE instruction then pays the AVX–SSE
+/// transition penalty. One `vzeroupper` here costs nothing measurable.
+fn clear_upper_simd_state() {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU supports AVX (checked just above).
+        unsafe { zero_upper() }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn zero_upper() {
+    // The intrinsic is safe inside an AVX function on newer compilers, unsafe on older ones.
+    #[allow(unused_unsafe)]
+    unsafe {
+        std::arch::x86_64::_mm256_zeroupper()
     }
 }
 
