@@ -4,6 +4,7 @@ mod config;
 mod files;
 mod learner;
 mod plot;
+mod plot_bin;
 mod run;
 mod scaling;
 mod skill;

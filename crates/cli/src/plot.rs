@@ -493,9 +493,10 @@ pub fn plot_all(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>> {
         }
     }
     let via = via_figures(dirs, out)?;
+    written.extend(bin_figures(dirs, out)?);
     let others: Vec<PathBuf> = dirs
         .iter()
-        .filter(|d| via_run(d).ok().flatten().is_none())
+        .filter(|d| via_run(d).ok().flatten().is_none() && !is_bin_run(d))
         .cloned()
         .collect();
     written.extend(via);
@@ -507,6 +508,64 @@ pub fn plot_all(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>> {
             "nothing to plot in {dirs:?}: expected the results of `trials` (aggregate.json), `scaling` \
              (scaling.json) or an arm-height run (snapshots/)"
         );
+    }
+    Ok(written)
+}
+
+/// Whether `dir` holds a bin-picking run or trials (by its `settings.toml`).
+fn is_bin_run(dir: &Path) -> bool {
+    std::fs::read_to_string(dir.join("settings.toml"))
+        .is_ok_and(|t| t.contains("experiment = \"bin-picking\""))
+}
+
+/// Figs. 12-14 for the bin-picking folders among `dirs`: the cell and demonstration, the
+/// motions of the baseline and of the learned skill (from a run's or the first trial's
+/// `skill.json`), and, for a trials folder, the learning curves over its trials.
+pub fn bin_figures(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>> {
+    let mut written = Vec::new();
+    for dir in dirs.iter().filter(|d| is_bin_run(d)) {
+        let task = crate::task::bin_task()?;
+        if written.is_empty() {
+            written.extend(crate::plot_bin::fig12(&task, out)?);
+        }
+        let skill_dir = if dir.join("skill.json").exists() {
+            dir.clone()
+        } else {
+            dir.join("trial-01")
+        };
+        if skill_dir.join("skill.json").exists() {
+            let skill = Skill::load(&skill_dir)?;
+            written.extend(crate::plot_bin::fig13(
+                &task,
+                &task.baseline(),
+                &skill.model,
+                out,
+            )?);
+        }
+        if dir.join("aggregate.json").exists() {
+            let agg: Aggregate = read_json(&dir.join("aggregate.json"), "trial aggregate")?;
+            let mut trials = Vec::new();
+            for i in 1..=agg.seeds.len() {
+                let t = dir.join(format!("trial-{i:02}"));
+                trials.push(
+                    crate::trials::evaluations(&t)?
+                        .into_iter()
+                        .map(|(e, _)| e)
+                        .collect::<Vec<_>>(),
+                );
+            }
+            written.extend(crate::plot_bin::fig14(&trials, agg.baseline.as_ref(), out)?);
+        } else if dir.join("episodes.jsonl").exists() {
+            // One run: its learning curve as a single trial.
+            let evals = crate::trials::evaluations(dir)?;
+            let baseline: Option<skill_babbling::evaluation::Evaluation> =
+                match dir.join("baseline.json") {
+                    p if p.exists() => Some(read_json(&p, "baseline evaluation")?),
+                    _ => None,
+                };
+            let trial: Vec<_> = evals.into_iter().map(|(e, _)| e).collect();
+            written.extend(crate::plot_bin::fig14(&[trial], baseline.as_ref(), out)?);
+        }
     }
     Ok(written)
 }

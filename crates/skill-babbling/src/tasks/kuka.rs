@@ -154,8 +154,8 @@ pub struct IkSolution {
     pub q: [f64; DOF],
     /// The tool point at `q`, in world coordinates.
     pub position: [f64; 3],
-    /// Distance from `position` to the target, in metres; for [`Lwr4::ik_axis`] the length of
-    /// the stacked residual of the tool point and the flange.
+    /// Distance from `position` to the target, in metres; for [`Lwr4::ik_tool`] the length of
+    /// the stacked residual of the tool point, the flange and the elbow.
     pub error: f64,
     /// Iterations performed (0 when the start already met the tolerance).
     pub iterations: usize,
