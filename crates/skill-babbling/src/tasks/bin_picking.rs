@@ -27,9 +27,8 @@ pub const DEMO_SAMPLES: usize = 100;
 /// Where the demonstration grasps in the paper's cell: the centre of the bin's inner cuboid, in
 /// metres (a demonstration in another cell grasps at its bin's centre, at this height).
 pub const GRASP: [f64; 3] = [0.48, 0.0, 0.16];
-/// Height of the demonstration's tool point above the left wall's rim, in metres: SPEC 3 asks
-/// for 3 cm; 3.5 cm leaves the fitted DMP, which cuts the corners, 3.0 cm.
-pub const RIM_CLEARANCE: f64 = 0.035;
+/// Height of the demonstration's tool point above the left wall's rim, in metres (SPEC 3).
+pub const RIM_CLEARANCE: f64 = 0.03;
 /// World y of the approach way point, outside the bin to the left (metres).
 pub const APPROACH_Y: f64 = 0.40;
 /// Height of the approach way point above the way point over the wall (metres).
@@ -66,8 +65,8 @@ impl Demonstration {
     /// The demonstration of SPEC 3 in `cell`, made with `robot`. Way points: the start's tool
     /// point; an approach point left of the bin ([`APPROACH_Y`]); [`RIM_CLEARANCE`] above the
     /// middle of the left wall; a pre-grasp at that height above the bin centre; straight down
-    /// to the bin centre at [`GRASP`]'s height. Rest-to-rest minimum-jerk timing on each segment,
-    /// durations in proportion to the segment lengths; [`Lwr4::ik_tool`] at every sample from
+    /// to the bin centre at [`GRASP`]'s height. One minimum-jerk time law over the length of the
+    /// whole path (at rest only at its ends); [`Lwr4::ik_tool`] at every sample from
     /// the previous posture, the tool turning from its start direction to [`TOOL_TILT_DEG`]
     /// from vertical on the first segment.
     pub fn paper(robot: &Lwr4, cell: &Cell) -> Result<Demonstration> {
@@ -107,9 +106,10 @@ impl Demonstration {
         let mut q = start;
         let mut elbow_at_wall = None;
         for j in 1..DEMO_SAMPLES {
-            let t = j as f64 / (DEMO_SAMPLES - 1) as f64 * total;
-            let (segment, s) = locate(&lengths, t);
-            let phase = min_jerk(s);
+            // One minimum-jerk time law for the whole path, so the tool starts and ends at rest
+            // but does not stop at the way points.
+            let t = min_jerk(j as f64 / (DEMO_SAMPLES - 1) as f64) * total;
+            let (segment, phase) = locate(&lengths, t);
             let (a, b) = (way_points[segment], way_points[segment + 1]);
             let point = std::array::from_fn(|k| a[k] + phase * (b[k] - a[k]));
             let axis = if segment == 0 {
@@ -570,6 +570,7 @@ mod tests {
         // baseline's collisions happen in the transit, as in the paper.
         assert!(worst_goal >= 0.0145, "goal clearance {worst_goal}");
         assert!(worst_err < 1e-3);
-        assert!(free <= 32, "{free} of 64 baseline motions collision-free");
+        // The bound: at most 35 % collision-free (22 of 64); the paper has 17 %.
+        assert!(free <= 22, "{free} of 64 baseline motions collision-free");
     }
 }
