@@ -181,6 +181,11 @@ pub struct Config {
     pub eval_every: u64,
     /// Run the rollouts of an episode in parallel.
     pub parallel: bool,
+    /// Also weigh rollouts by goal babbling's direction criterion (Rolf et al. 2010; not in the
+    /// skill-babbling paper): a rollout whose outcome moved away from its target's direction
+    /// counts less.
+    #[serde(default)]
+    pub direction: bool,
     /// Write a checkpoint (for `--resume`) every this many episodes.
     pub checkpoint_every: u64,
     /// Episodes after which the models and the episode's rollouts are saved in `snapshots/`
@@ -228,6 +233,7 @@ impl Config {
             sigma_act: None,
             eval_every: 10,
             parallel: false,
+            direction: false,
             checkpoint_every: 100,
             snapshots: Vec::new(),
             dof: None,
@@ -253,6 +259,9 @@ impl Config {
                 checkpoint_every: 10,
                 snapshots: vec![2, 3, 17, 20],
                 start: Some(HeightStart::ElbowUp),
+                // Not in the paper's (3)-(4); see README ("The height task"): without it,
+                // rollouts past the singular postures at ±1 m pull the model across branches.
+                direction: true,
                 ..common
             },
             Experiment::ViaPoints => Config {
@@ -487,6 +496,7 @@ mod tests {
         assert!((c.sigma_act.unwrap() - 0.2).abs() < 1e-15);
         let h = Config::preset(Experiment::ArmHeight).resolve().unwrap();
         assert_eq!((h.rollouts, h.gamma, h.sigma_act), (100, 0.2, Some(0.26)));
+        assert!(h.direction && !c.direction);
     }
 
     #[test]

@@ -109,6 +109,40 @@ impl Criterion for Feasible {
     }
 }
 
+/// The direction criterion of goal babbling (Rolf, Steil and Gienger 2010), not used in the
+/// skill-babbling paper: `w_i = ½ (1 + cos ∠(x*_i − x_seed, x_i − x_seed))`, so a rollout that
+/// moved the outcome away from where its target lay counts less, and one that moved opposite
+/// to it counts nothing. Where the inverse has several branches (a singular posture between
+/// them), such rollouts are the ones that crossed to another branch; learning them averages
+/// the branches. A zero target offset or outcome change gives ½ (no direction to compare).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Direction;
+
+impl Criterion for Direction {
+    fn name(&self) -> &str {
+        "direction"
+    }
+
+    fn weigh(&self, ep: &EpisodeView<'_>, weights: &mut [f64]) {
+        for (i, w) in weights.iter_mut().enumerate() {
+            let (mut dot, mut nt, mut nx) = (0.0, 0.0, 0.0);
+            for ((t, x), s) in ep.targets[i]
+                .iter()
+                .zip(&ep.rollouts[i].outcome)
+                .zip(ep.seed_outcome)
+            {
+                let (a, b) = (t - s, x - s);
+                dot += a * b;
+                nt += a * a;
+                nx += b * b;
+            }
+            let norm = (nt * nx).sqrt();
+            let cos = if norm > 0.0 { dot / norm } else { 0.0 };
+            *w = 0.5 * (1.0 + cos.clamp(-1.0, 1.0));
+        }
+    }
+}
+
 /// How a softmax criterion is normalised over the rollouts of an episode.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -339,6 +373,24 @@ mod tests {
         InRegion::new("r", |x: &[f64]| x[0].abs() <= 0.3)
             .weigh(&view_of(&rollouts, &actions, &targets, &valid), &mut w);
         assert_eq!(w, vec![1.0, 0.0, 1.0]);
+    }
+
+    #[test]
+    fn direction_by_hand() {
+        // Seed at the origin; targets along +x; outcomes along +x, +y, −x and at the seed.
+        let rollouts: Vec<Rollout> = [[2.0, 0.0], [0.0, 3.0], [-1.0, 0.0], [0.0, 0.0]]
+            .iter()
+            .map(|o| Rollout::outcome(o.to_vec()))
+            .collect();
+        let targets = vec![vec![1.0, 0.0]; 4];
+        let actions = vec![vec![0.0]; 4];
+        let valid = [true; 4];
+        let mut view = view_of(&rollouts, &actions, &targets, &valid);
+        let seed = [0.0, 0.0];
+        view.seed_outcome = &seed;
+        let mut w = vec![9.0; 4];
+        Direction.weigh(&view, &mut w);
+        assert_eq!(w, vec![1.0, 0.5, 0.0, 0.5]);
     }
 
     #[test]

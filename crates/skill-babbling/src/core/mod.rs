@@ -15,7 +15,9 @@ pub use babbler::{
     BabblerState, BabblingParams, Control, EpisodeReport, Observer, SkillBabbler,
     SkillBabblerBuilder, StopReason, StopRule,
 };
-pub use criteria::{Criterion, Efficiency, EpisodeView, Feasible, InRegion, Softmax, SoftmaxNorm};
+pub use criteria::{
+    Criterion, Direction, Efficiency, EpisodeView, Feasible, InRegion, Softmax, SoftmaxNorm,
+};
 pub use exploration::{ExplorationNoise, GaussianNoise};
 pub use model::{InverseModel, Learner, Samples};
 pub use plant::{ActionBounds, Plant, Rollout, Trajectory};
