@@ -161,14 +161,7 @@ where
                 .map_err(plot_err)?;
         }
     }
-    chart
-        .configure_series_labels()
-        .label_font(("sans-serif", 14))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.4))
-        .position(panel.legend.clone())
-        .draw()
-        .map_err(plot_err)?;
+    draw_legend(chart, panel.legend.clone(), 14)?;
     Ok(())
 }
 
@@ -260,6 +253,26 @@ pub fn find_aggregates(dirs: &[PathBuf]) -> Result<Vec<(PathBuf, Aggregate)>> {
         }
     }
     Ok(out)
+}
+
+/// Draws the legend of `chart` in the figures' common style (a white box with a grey border).
+pub fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    position: SeriesLabelPosition,
+    font_size: u32,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .configure_series_labels()
+        .label_font(("sans-serif", font_size))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.4))
+        .position(position)
+        .draw()
+        .map_err(plot_err)?;
+    Ok(())
 }
 
 /// Figs. 5/6 for the trials in `dirs`, written to `out`.
@@ -734,14 +747,7 @@ impl Figure for HeightFigure {
                 .map_err(plot_err)?
                 .label("y_ini")
                 .legend(|(x, y)| Cross::new((x + 9, y), 5, MAGENTA.stroke_width(3)));
-            chart
-                .configure_series_labels()
-                .label_font(("sans-serif", 11))
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK.mix(0.4))
-                .position(SeriesLabelPosition::LowerLeft)
-                .draw()
-                .map_err(plot_err)?;
+            draw_legend(&mut chart, SeriesLabelPosition::LowerLeft, 11)?;
 
             let mut arms = ChartBuilder::on(&right)
                 .caption("postures g(c_i)", ("sans-serif", 15))

@@ -5,7 +5,7 @@
 //! Drawn with the conventions of [`crate::plot`]: SVG and PNG through [`save`], the embedded
 //! DejaVu font, metres on the axes of the geometric figures (equal scales on both axes).
 
-use crate::plot::{Figure, plot_err, save};
+use crate::plot::{Figure, draw_legend, plot_err, save};
 use anyhow::{Result, bail};
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::ValueFormatter;
@@ -455,14 +455,7 @@ impl Figure for CellFigure<'_> {
                         + PathElement::new(vec![(0, 0), (10, 0)], first.stroke_width(3))
                         + PathElement::new(vec![(12, 0), (22, 0)], last.stroke_width(3))
                 });
-            chart
-                .configure_series_labels()
-                .label_font(("sans-serif", 13))
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK.mix(0.4))
-                .position(SeriesLabelPosition::UpperRight)
-                .draw()
-                .map_err(plot_err)?;
+            draw_legend(&mut chart, SeriesLabelPosition::UpperRight, 13)?;
         }
         Ok(())
     }
@@ -624,14 +617,7 @@ impl Figure for PathFigure<'_> {
                         .map_err(plot_err)?
                         .label("test targets")
                         .legend(|(x, y)| Circle::new((x + 11, y), 2, BLACK.filled()));
-                    chart
-                        .configure_series_labels()
-                        .label_font(("sans-serif", 12))
-                        .background_style(WHITE.mix(0.85))
-                        .border_style(BLACK.mix(0.4))
-                        .position(SeriesLabelPosition::UpperRight)
-                        .draw()
-                        .map_err(plot_err)?;
+                    draw_legend(&mut chart, SeriesLabelPosition::UpperRight, 12)?;
                 }
             }
         }
@@ -770,14 +756,7 @@ where
                 DashedPathElement::new(vec![(x, y), (x + 22, y)], 6, 4, BLUE.stroke_width(2))
             });
     }
-    chart
-        .configure_series_labels()
-        .label_font(("sans-serif", 13))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.4))
-        .position(panel.legend.clone())
-        .draw()
-        .map_err(plot_err)?;
+    draw_legend(chart, panel.legend.clone(), 13)?;
     Ok(())
 }
 
