@@ -17,6 +17,7 @@ use skill_babbling::evaluation::Evaluation;
 use skill_babbling::metrics::{execute, percentile};
 use skill_babbling::tasks::bin_cell::Cell;
 use skill_babbling::tasks::bin_picking::BinPicking;
+use skill_babbling::tasks::kuka::FRAME_COUNT;
 use std::path::{Path, PathBuf};
 
 /// Blue of the demonstration and of the collision-free paths (first series colour of plot.rs).
@@ -284,26 +285,12 @@ fn stadium(a: (f64, f64), b: (f64, f64), r: f64) -> Vec<(f64, f64)> {
     arc(b, theta - half).chain(arc(a, theta + half)).collect()
 }
 
-/// The robot's capsules of one posture (from `Lwr4::frames`) as `(start, end, radius)`: base
-/// column from the table up to the shoulder, upper arm, forearm, hand (ending one radius short
-/// of the tool point, as in the collision model).
+/// The robot's capsules of one posture (from `Lwr4::frames`) as the collision model has them.
 fn capsules(cell: &Cell, frames: &[[f64; 3]]) -> Vec<([f64; 3], [f64; 3], f64)> {
-    let (s, elbow, wrist, tool) = (frames[0], frames[3], frames[5], frames[frames.len() - 1]);
-    let arm = &cell.arm;
-    let d: [f64; 3] = std::array::from_fn(|k| tool[k] - wrist[k]);
-    let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-    let keep = if len > arm.hand {
-        1.0 - arm.hand / len
-    } else {
-        0.0
-    };
-    let hand_end = std::array::from_fn(|k| wrist[k] + keep * d[k]);
-    vec![
-        ([s[0], s[1], cell.table_z], s, arm.base_column),
-        (s, elbow, arm.upper_arm),
-        (elbow, wrist, arm.forearm),
-        (wrist, hand_end, arm.hand),
-    ]
+    match <&[[f64; 3]; FRAME_COUNT]>::try_from(frames) {
+        Ok(f) => cell.capsules(f).to_vec(),
+        Err(_) => Vec::new(),
+    }
 }
 
 /// A stick figure of the robot: capsule outlines (lightly filled) and the polyline

@@ -191,6 +191,14 @@ impl Cell {
         ([s[0], s[1], self.table_z], s, self.arm.base_column)
     }
 
+    /// The robot's capsules in posture `frames` as `(start, end, radius)`, exactly as they are
+    /// checked: the base column from the table up to the shoulder, then the upper arm, the
+    /// forearm and the hand (for figures and reports).
+    pub fn capsules(&self, frames: &[[f64; 3]; FRAME_COUNT]) -> [([f64; 3], [f64; 3], f64); 4] {
+        let [upper, fore, hand] = self.arm.links(frames);
+        [self.column(frames), upper, fore, hand]
+    }
+
     /// Minimum signed distance, in metres, between the robot's capsules (posture given by the
     /// points of `Lwr4::frames`) and every obstacle: negative = penetration depth.
     ///
