@@ -241,12 +241,12 @@ pub fn aggregate(dirs: &[PathBuf], seeds: Vec<u64>, learner: String) -> Result<A
 
 /// The aggregate as CSV, one row per evaluation point and metric.
 pub fn aggregate_csv(a: &Aggregate) -> String {
-    let mut s = String::from("learner,episode,metric,median,p25,p75\n");
+    let mut s = String::from("learner,episode,metric,median,p25,p75,min,max\n");
     for p in &a.points {
         for (name, v) in &p.metrics {
             s.push_str(&format!(
-                "{},{},{name},{},{},{}\n",
-                a.learner, p.episode, v.median, v.p25, v.p75
+                "{},{},{name},{},{},{},{},{}\n",
+                a.learner, p.episode, v.median, v.p25, v.p75, v.min, v.max
             ));
         }
     }
