@@ -285,20 +285,12 @@ fn stadium(a: (f64, f64), b: (f64, f64), r: f64) -> Vec<(f64, f64)> {
     arc(b, theta - half).chain(arc(a, theta + half)).collect()
 }
 
-/// The robot's capsules of one posture (from `Lwr4::frames`) as the collision model has them.
-fn capsules(cell: &Cell, frames: &[[f64; 3]]) -> Vec<([f64; 3], [f64; 3], f64)> {
-    match <&[[f64; 3]; FRAME_COUNT]>::try_from(frames) {
-        Ok(f) => cell.capsules(f).to_vec(),
-        Err(_) => Vec::new(),
-    }
-}
-
 /// A stick figure of the robot: capsule outlines (lightly filled) and the polyline
 /// shoulder–elbow–wrist–tool with the base column, in `colour`.
 fn draw_robot<DB>(
     chart: &mut Chart<'_, DB>,
     cell: &Cell,
-    frames: &[[f64; 3]],
+    frames: &[[f64; 3]; FRAME_COUNT],
     view: View,
     colour: RGBColor,
 ) -> Result<()>
@@ -306,7 +298,7 @@ where
     DB: DrawingBackend,
     DB::ErrorType: 'static,
 {
-    for (k, (a, b, r)) in capsules(cell, frames).into_iter().enumerate() {
+    for (k, (a, b, r)) in cell.capsules(frames).into_iter().enumerate() {
         let (pa, pb) = (view.project(a), view.project(b));
         // The base column stands on the table: a cylinder, drawn without the rounded ends of
         // its collision capsule (which reach below the table and just above the shoulder).
@@ -358,7 +350,7 @@ where
 struct CellFigure<'t> {
     task: &'t BinPicking,
     /// Frames (`Lwr4::frames`) of the postures drawn, start first, goal last.
-    postures: Vec<Vec<[f64; 3]>>,
+    postures: Vec<[[f64; 3]; FRAME_COUNT]>,
 }
 
 impl Figure for CellFigure<'_> {
@@ -393,7 +385,7 @@ impl Figure for CellFigure<'_> {
         for (view, area) in [View::Side, View::Top].into_iter().zip(areas) {
             let mut bounds = cell_bounds(cell, view);
             for frames in &self.postures {
-                for (a, b, r) in capsules(cell, frames) {
+                for (a, b, r) in cell.capsules(frames) {
                     bounds.add(view.project(a), r);
                     bounds.add(view.project(b), r);
                 }
@@ -472,7 +464,7 @@ pub fn fig12(task: &BinPicking, dir: &Path) -> Result<Vec<PathBuf>> {
     picks.dedup();
     let postures = picks
         .iter()
-        .map(|&i| Ok(robot.frames(&demo.joints[i])?.to_vec()))
+        .map(|&i| Ok(robot.frames(&demo.joints[i])?))
         .collect::<Result<Vec<_>>>()?;
     std::fs::create_dir_all(dir)?;
     save(&CellFigure { task, postures }, &dir.join("fig12-bin-cell"))
@@ -551,7 +543,7 @@ impl Figure for PathFigure<'_> {
         for (row, view) in [View::Side, View::Top].into_iter().enumerate() {
             // The same ranges in both columns, for comparison.
             let mut bounds = cell_bounds(cell, view);
-            for (a, b, r) in capsules(cell, &start) {
+            for (a, b, r) in cell.capsules(&start) {
                 bounds.add(view.project(a), r);
                 bounds.add(view.project(b), r);
             }

@@ -92,10 +92,7 @@ pub fn run(config: Config, opts: &RunOptions) -> Result<Summary> {
     write_atomic(&out.join("settings.toml"), config.to_toml()?.as_bytes())?;
 
     let mut task = Task::new(&config)?;
-    let mut criteria = std::mem::take(&mut task.criteria);
-    if config.direction {
-        criteria.push(Box::new(skill_babbling::core::Direction));
-    }
+    let criteria = std::mem::take(&mut task.criteria);
     let plant: &dyn Plant = &*task.plant;
     let babbler = SkillBabbler::builder(
         plant,

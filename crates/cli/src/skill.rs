@@ -10,7 +10,7 @@ use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use skill_babbling::core::{InverseModel, Prototypes, WorkspaceModel};
 use skill_babbling::metrics::{execute, outcome_error};
-use skill_babbling::tasks::bin_picking;
+use skill_babbling::tasks::kuka;
 use std::path::Path;
 
 const FORMAT: &str = "skill-babbling/skill";
@@ -160,7 +160,7 @@ impl Skill {
                 self.settings.experiment.name()
             );
         }
-        bin_picking::check_posture(q)?;
+        kuka::check_posture(q)?;
         let task = crate::task::bin_task()?;
         let frames = task.robot().frames(q)?;
         let tool = frames[frames.len() - 1];

@@ -2,7 +2,7 @@
 
 use crate::config::{Config, Experiment, HeightStart, ViaSettings};
 use anyhow::{Result, anyhow, bail};
-use skill_babbling::core::{Criterion, Feasible, InverseModel, Plant};
+use skill_babbling::core::{Criterion, Direction, Feasible, InverseModel, Plant};
 use skill_babbling::coverage::WorkspaceCoverage;
 use skill_babbling::dmp::DmpParams;
 use skill_babbling::evaluation::RolloutMetric;
@@ -37,6 +37,15 @@ pub struct Task {
 impl Task {
     /// The task of a resolved config.
     pub fn new(config: &Config) -> Result<Task> {
+        let mut task = Task::of_experiment(config)?;
+        if config.direction {
+            task.criteria.push(Box::new(Direction));
+        }
+        Ok(task)
+    }
+
+    /// The experiment's own plant, test sets and criteria.
+    fn of_experiment(config: &Config) -> Result<Task> {
         Ok(match config.experiment {
             Experiment::PlanarArm => {
                 let arm = PlanarArm::paper(config.dof.unwrap_or(10))?;

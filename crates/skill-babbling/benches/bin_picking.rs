@@ -125,10 +125,7 @@ fn warm_babbler(task: &BinPicking) -> SkillBabbler<&BinPicking, Elm, Prototypes>
 #[divan::bench(sample_count = 3, sample_size = 1)]
 fn trial_5000(bencher: divan::Bencher) {
     let task = &fixture().task;
-    let stop = StopRule {
-        max_episodes: Some(5000),
-        patience: None,
-    };
+    let stop = StopRule::after(5000);
     bencher
         .with_inputs(|| (babbler(task, 1), evaluator(task)))
         .bench_local_values(|(mut b, mut ev)| {

@@ -73,14 +73,7 @@ fn ten_joint_arm_reaches_paper_accuracy() {
     let mut b = arm_babbler(10, 1, false);
     let sets = paper_test_sets(b.plant()).unwrap();
     let mut eval = Evaluator::new(sets, 100).unwrap();
-    b.run(
-        &StopRule {
-            max_episodes: Some(300),
-            patience: None,
-        },
-        &mut [&mut eval],
-    )
-    .unwrap();
+    b.run(&StopRule::after(300), &mut [&mut eval]).unwrap();
     let last = eval.latest().unwrap();
     assert_eq!(last.episode, 300);
     let first = &eval.history()[0];
@@ -107,10 +100,7 @@ fn evaluation_does_not_change_the_run() {
     let mut plain = arm_babbler(10, 3, false);
     let mut observed = arm_babbler(10, 3, false);
     let mut eval = Evaluator::new(paper_test_sets(observed.plant()).unwrap(), 1).unwrap();
-    let stop = StopRule {
-        max_episodes: Some(20),
-        patience: None,
-    };
+    let stop = StopRule::after(20);
     observed.run(&stop, &mut [&mut eval]).unwrap();
     plain.run(&stop, &mut []).unwrap();
     assert_eq!(eval.history().len(), 21);

@@ -94,6 +94,16 @@ pub struct StopRule {
     pub patience: Option<u64>,
 }
 
+impl StopRule {
+    /// Stop after `episodes` episodes in total, whatever the workspace model does.
+    pub fn after(episodes: u64) -> Self {
+        StopRule {
+            max_episodes: Some(episodes),
+            patience: None,
+        }
+    }
+}
+
 /// Why [`SkillBabbler::run`] returned.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]

@@ -10,13 +10,13 @@
 use crate::core::{ActionBounds, InRegion, InverseModel, Plant, Rollout, Softmax, SoftmaxNorm};
 use crate::core::{Criterion, Trajectory};
 use crate::dmp::{Dmp, DmpParams};
-use crate::error::{Error, Result, check};
+use crate::error::{Error, Result};
 use crate::evaluation::TestSet;
 use crate::learners::InputScaling;
 use crate::tasks::bin_cell::Cell;
 use crate::tasks::handwriting::EXTRA_STEPS;
 use crate::tasks::kuka::{
-    DOF, IkParams, JOINT_LIMITS, Lwr4, SHOULDER_HEIGHT, ToolGoal, within_limits,
+    DOF, IkParams, Lwr4, SHOULDER_HEIGHT, ToolGoal, joint_bounds, norm, sub, within_limits,
 };
 
 /// The start posture of every motion, in degrees (SPEC 3): the arm turned to the left of the
@@ -199,8 +199,9 @@ impl BinPicking {
         // The shape weights are unbounded; f64::MAX keeps the bounds finite and serialisable.
         let mut lower = vec![-f64::MAX; n];
         let mut upper = vec![f64::MAX; n];
-        lower.extend(JOINT_LIMITS.iter().map(|l| l.0));
-        upper.extend(JOINT_LIMITS.iter().map(|l| l.1));
+        let joints = joint_bounds();
+        lower.extend(joints.lower());
+        upper.extend(joints.upper());
         Ok(BinPicking {
             robot,
             cell,
@@ -273,13 +274,6 @@ impl BinPicking {
             .iter()
             .map(|q| self.robot.tool_point(q).unwrap_or([f64::NAN; 3]))
             .collect()
-    }
-
-    /// Whether posture `q` keeps the joint ranges and is free of collisions. A vector of the
-    /// wrong length or with non-finite entries is an error.
-    pub fn posture_feasible(&self, q: &[f64]) -> Result<bool> {
-        let frames = self.robot.frames(q)?;
-        Ok(within_limits(q) && !self.cell.collides(&frames))
     }
 
     /// The smallest clearance, in metres, of the robot's capsules from the cell over a joint
@@ -456,24 +450,6 @@ impl InverseModel for IkBaseline {
     fn learn(&mut self, _samples: &crate::core::Samples) {}
 }
 
-/// Checks a joint vector given by a user: 7 finite angles inside the LWR 4's ranges.
-pub fn check_posture(q: &[f64]) -> Result<()> {
-    if q.len() != DOF {
-        return Err(Error::dimension("joint vector", DOF, q.len()));
-    }
-    check::finite("joint vector", q)?;
-    for (i, (v, (lo, hi))) in q.iter().zip(&JOINT_LIMITS).enumerate() {
-        if !(lo..=hi).contains(&v) {
-            return Err(Error::setting(
-                format!("joint {}", i + 1),
-                format!("{v} rad"),
-                format!("[{lo:.4}, {hi:.4}] rad"),
-            ));
-        }
-    }
-    Ok(())
-}
-
 /// The rest-to-rest minimum-jerk phase `10s³ − 15s⁴ + 6s⁵` for `s ∈ [0, 1]`.
 fn min_jerk(s: f64) -> f64 {
     s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
@@ -498,14 +474,7 @@ fn locate(lengths: &[f64], t: f64) -> (usize, f64) {
     (0, 0.0)
 }
 
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-fn norm(a: [f64; 3]) -> f64 {
-    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
-}
-
+/// `a / |a|`.
 fn unit(a: [f64; 3]) -> [f64; 3] {
     let n = norm(a);
     [a[0] / n, a[1] / n, a[2] / n]

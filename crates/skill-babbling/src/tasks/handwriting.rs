@@ -288,14 +288,7 @@ mod tests {
         .build();
         let mut b = b.unwrap();
         let mut eval = Evaluator::new(sets, 100).unwrap();
-        b.run(
-            &StopRule {
-                max_episodes: Some(300),
-                patience: None,
-            },
-            &mut [&mut eval],
-        )
-        .unwrap();
+        b.run(&StopRule::after(300), &mut [&mut eval]).unwrap();
         let first = eval.history()[0].sets[0].error.mean;
         let last = eval.latest().unwrap().sets[0].error.mean;
         assert!(

@@ -73,6 +73,24 @@ pub fn within_limits(q: &[f64]) -> bool {
             .all(|(v, (lo, hi))| (*lo..=*hi).contains(v))
 }
 
+/// Checks a joint vector given by a user: 7 finite angles inside the LWR 4's ranges.
+pub fn check_posture(q: &[f64]) -> Result<()> {
+    if q.len() != DOF {
+        return Err(Error::dimension("joint vector", DOF, q.len()));
+    }
+    check::finite("joint vector", q)?;
+    for (i, (v, (lo, hi))) in q.iter().zip(&JOINT_LIMITS).enumerate() {
+        if !(lo..=hi).contains(&v) {
+            return Err(Error::setting(
+                format!("joint {}", i + 1),
+                format!("{v} rad"),
+                format!("[{lo:.4}, {hi:.4}] rad"),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// A homogeneous transform as a row-major 3×4 matrix (the last row is always `0 0 0 1`).
 type Frame = [[f64; 4]; 3];
 
@@ -580,7 +598,7 @@ fn compose(a: &Frame, b: &Frame) -> Frame {
 }
 
 /// `a − b`.
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+pub(crate) fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 
@@ -599,7 +617,7 @@ fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 }
 
 /// Euclidean length of `a`.
-fn norm(a: [f64; 3]) -> f64 {
+pub(crate) fn norm(a: [f64; 3]) -> f64 {
     dot(a, a).sqrt()
 }
 
@@ -863,5 +881,10 @@ mod tests {
         let bounds = joint_bounds();
         assert_eq!(bounds.dim(), DOF);
         assert!(bounds.contains(&[0.0; DOF]));
+        assert!(check_posture(&[0.0; DOF]).is_ok());
+        let msg = |q: &[f64]| check_posture(q).unwrap_err().to_string();
+        assert!(msg(&[0.0; 3]).contains("joint vector"));
+        assert!(msg(&[0.0, 2.2, 0.0, 0.0, 0.0, 0.0, 0.0]).contains("joint 2"));
+        assert!(msg(&[f64::NAN; DOF]).contains("joint vector"));
     }
 }
