@@ -1,22 +1,61 @@
 //! `skill-babbling`: runs the experiments of Reinhart (2017) and queries learned skills.
 
-mod config;
-mod files;
-mod learner;
+mod output;
 mod plot;
-mod plot_bin;
-mod run;
-mod scaling;
-mod skill;
-mod task;
-mod trials;
+mod progress;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use clap::{Args, Parser, Subcommand};
-use config::{Config, Experiment};
-use std::path::{Path, PathBuf};
+use progress::Progress;
+use skill_babbling::core::Valid;
+use skill_babbling::experiments::config::{Config, ExperimentKind};
+use skill_babbling::experiments::skill::Skill;
+use skill_babbling::experiments::{RunMonitor, RunOptions, TrialsOptions, run, scaling, trials};
+use skill_babbling::learners::LearnerKind;
+use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+
+/// An experiment, as named on the command line.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum Experiment {
+    /// Sect. 4.2: an N-joint planar arm reaching 2-D end-effector positions.
+    PlanarArm,
+    /// Sect. 4.1: a 2-joint arm controlling only the end-effector height.
+    ArmHeight,
+    /// Sect. 5.2: DMP handwriting motions through parameterized via points.
+    ViaPoints,
+    /// Sect. 5.3: a 7-joint KUKA LWR picking from a bin without collisions.
+    BinPicking,
+}
+
+impl From<Experiment> for ExperimentKind {
+    fn from(e: Experiment) -> Self {
+        match e {
+            Experiment::PlanarArm => ExperimentKind::PlanarArm,
+            Experiment::ArmHeight => ExperimentKind::ArmHeight,
+            Experiment::ViaPoints => ExperimentKind::ViaPoints,
+            Experiment::BinPicking => ExperimentKind::BinPicking,
+        }
+    }
+}
+
+/// A learner, as named on the command line.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum Learner {
+    /// Extreme learning machine with weighted RLS.
+    Elm,
+    /// Locally linear model.
+    Llm,
+}
+
+impl From<Learner> for LearnerKind {
+    fn from(l: Learner) -> Self {
+        match l {
+            Learner::Elm => LearnerKind::Elm,
+            Learner::Llm => LearnerKind::Llm,
+        }
+    }
+}
 
 #[derive(Parser)]
 #[command(
@@ -48,7 +87,7 @@ struct Settings {
     seed: Option<u64>,
     /// Inverse-model learner: elm or llm (trials: a comma-separated list, e.g. elm,llm).
     #[arg(long, value_delimiter = ',')]
-    learner: Vec<config::LearnerKind>,
+    learner: Vec<Learner>,
     /// Built-in demonstration of via-points: arc, s or m.
     #[arg(long)]
     shape: Option<String>,
@@ -113,7 +152,7 @@ enum Command {
         dof: Vec<usize>,
         /// Learners.
         #[arg(long, value_delimiter = ',', default_value = "elm,llm")]
-        learner: Vec<config::LearnerKind>,
+        learner: Vec<Learner>,
         /// Trials per point.
         #[arg(long, default_value_t = 10)]
         trials: usize,
@@ -172,15 +211,15 @@ fn main() {
 }
 
 impl Settings {
-    /// The resolved settings of a new run.
-    fn resolve(&self) -> Result<Config> {
-        let mut c = Config::load(self.experiment, self.config.as_deref())?;
+    fn kind(&self) -> ExperimentKind {
+        self.experiment.into()
+    }
+
+    /// The resolved settings of a new run: the preset, the file, then the flags.
+    fn resolve(&self) -> Result<Valid<Config>> {
+        let mut c = Config::load(self.kind(), self.config.as_deref())?;
         if self.dof.is_some() {
             c.dof = self.dof;
-            // σ_act follows the number of joints unless the file set it.
-            if self.config.is_none() {
-                c.sigma_act = None;
-            }
         }
         if let Some(e) = self.episodes {
             c.episodes = e;
@@ -189,7 +228,7 @@ impl Settings {
             c.seed = s;
         }
         if let Some(&l) = self.learner.first() {
-            c.learner = l;
+            c.learner = l.into();
         }
         let via_flags = self.shape.is_some()
             || self.lasa_dir.is_some()
@@ -216,31 +255,8 @@ impl Settings {
                 via.demo = d;
             }
             via.mirror |= self.mirror;
-            // The number of via points and σ_act follow the demonstration unless the file set them.
-            if self.config.is_none() {
-                via.count = None;
-                c.sigma_act = None;
-            }
         }
-        c.resolve()
-    }
-
-    /// The settings saved in `dir` by an earlier run, for `--resume`.
-    fn resume(&self, dir: &Path) -> Result<Config> {
-        if self.config.is_some() || self.dof.is_some() || self.seed.is_some() {
-            bail!(
-                "--resume continues with the run's own settings: drop --config, --dof and --seed"
-            );
-        }
-        let path = dir.join("settings.toml");
-        let text = std::fs::read_to_string(&path)
-            .with_context(|| format!("cannot resume: no {}", path.display()))?;
-        let mut c = Config::from_toml(self.experiment, &text)
-            .with_context(|| format!("invalid {}", path.display()))?;
-        if let Some(e) = self.episodes {
-            c.episodes = e;
-        }
-        c.resolve()
+        Ok(c.resolve()?)
     }
 
     /// New or resumed settings, and the output folder (`default` when --out is absent).
@@ -248,12 +264,17 @@ impl Settings {
         &self,
         output: &Output,
         default: impl FnOnce(&Config) -> PathBuf,
-    ) -> Result<(Config, PathBuf)> {
+    ) -> Result<(Valid<Config>, PathBuf)> {
         if output.resume {
             let Some(dir) = &output.out else {
                 bail!("--resume needs --out DIR, the folder of the run to continue");
             };
-            Ok((self.resume(dir)?, dir.clone()))
+            if self.config.is_some() || self.dof.is_some() || self.seed.is_some() {
+                bail!(
+                    "--resume continues with the run's own settings: drop --config, --dof and --seed"
+                );
+            }
+            Ok((trials::resume_settings(dir, self.episodes)?, dir.clone()))
         } else {
             let c = self.resolve()?;
             let out = output.out.clone().unwrap_or_else(|| default(&c));
@@ -262,13 +283,8 @@ impl Settings {
     }
 }
 
-/// A flag that turns true on Ctrl-C, so that runs stop cleanly after their current episode.
-fn stop_flag() -> Result<Arc<AtomicBool>> {
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = stop.clone();
-    ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
-        .context("cannot install the Ctrl-C handler")?;
-    Ok(stop)
+fn jobs(jobs: Option<usize>) -> usize {
+    jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
 }
 
 fn real_main() -> Result<()> {
@@ -288,20 +304,20 @@ fn real_main() -> Result<()> {
             }
             let (config, out) =
                 settings.with_output(&output, |c| PathBuf::from("runs").join(c.label()))?;
-            let stop = stop_flag()?;
-            let opts = run::RunOptions {
+            let progress = Arc::new(Progress::for_run()?);
+            let opts = RunOptions {
                 out: out.clone(),
                 resume: output.resume,
                 force: output.force,
-                stop: stop.clone(),
-                shared_progress: None,
+                monitor: Some(progress.clone()),
             };
-            let summary = run::run(config, &opts)?;
-            run::print_summary(&summary, &out);
-            if stop.load(Ordering::Relaxed) {
+            let summary = run(config, &opts)?;
+            progress.finish();
+            output::print_summary(&summary, &out);
+            if progress.stop_requested() {
                 println!(
                     "  stopped by the user; continue with: skill-babbling run {} --out {} --resume",
-                    settings.experiment.name(),
+                    settings.kind().name(),
                     out.display()
                 );
             }
@@ -311,7 +327,7 @@ fn real_main() -> Result<()> {
             settings,
             output,
             trials,
-            jobs,
+            jobs: j,
         } => {
             let (config, out) = settings.with_output(&output, |c| {
                 let label = c.label();
@@ -320,56 +336,31 @@ fn real_main() -> Result<()> {
                     label.rsplit_once("-seed").map_or(&*label, |(a, _)| a)
                 ))
             })?;
-            let stop = stop_flag()?;
-            let jobs =
-                jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-            // One set of trials per learner: in --out itself, or in a sub-folder per learner
-            // when several are compared.
-            let mut sets: Vec<(Config, PathBuf)> = Vec::new();
-            if output.resume {
-                for l in [config::LearnerKind::Elm, config::LearnerKind::Llm] {
-                    let sub = out.join(l.name());
-                    if sub.join("settings.toml").exists() {
-                        sets.push((settings.resume(&sub)?, sub));
-                    }
-                }
-            } else if settings.learner.len() > 1 {
-                // The shared settings also at the top, so that `--resume` finds the experiment.
-                std::fs::create_dir_all(&out)?;
-                files::write_atomic(&out.join("settings.toml"), config.to_toml()?.as_bytes())?;
-                for &l in &settings.learner {
-                    sets.push((
-                        Config {
-                            learner: l,
-                            ..config.clone()
-                        }
-                        .resolve()?,
-                        out.join(l.name()),
-                    ));
-                }
+            let learners: Vec<LearnerKind> = settings.learner.iter().map(|&l| l.into()).collect();
+            let total = trials as u64 * config.episodes * learners.len().max(1) as u64;
+            let progress = Arc::new(Progress::for_trials(
+                total,
+                format!("{trials} trials of {}", settings.kind().name()),
+            )?);
+            let opts = TrialsOptions {
+                trials,
+                jobs: jobs(j),
+                out: out.clone(),
+                resume: output.resume,
+                force: output.force,
+                monitor: Some(progress.clone()),
+            };
+            let results = trials::run_trials_by_learner(&config, &learners, &opts)?;
+            progress.finish();
+            for (dir, aggregate) in &results {
+                output::print_aggregate(aggregate, dir);
             }
-            if sets.is_empty() {
-                sets.push((config, out.clone()));
-            }
-            for (config, dir) in sets {
-                let opts = trials::TrialsOptions {
-                    trials,
-                    jobs,
-                    out: dir.clone(),
-                    resume: output.resume,
-                    force: output.force,
-                    stop: stop.clone(),
-                };
-                let aggregate = trials::run_trials(&config, &opts)?;
-                trials::print_aggregate(&aggregate, &dir);
-                if stop.load(Ordering::Relaxed) {
-                    println!(
-                        "  stopped by the user; continue with: skill-babbling trials {} --trials {trials} --out {} --resume",
-                        settings.experiment.name(),
-                        out.display()
-                    );
-                    break;
-                }
+            if progress.stop_requested() {
+                println!(
+                    "  stopped by the user; continue with: skill-babbling trials {} --trials {trials} --out {} --resume",
+                    settings.kind().name(),
+                    out.display()
+                );
             }
             Ok(())
         }
@@ -378,33 +369,37 @@ fn real_main() -> Result<()> {
             learner,
             trials,
             episodes,
-            jobs,
+            jobs: j,
             config,
             seed,
             output,
         } => {
-            let mut base = Config::load(Experiment::PlanarArm, config.as_deref())?;
+            let mut base = Config::load(ExperimentKind::PlanarArm, config.as_deref())?;
             base.episodes = episodes;
             if let Some(s) = seed {
                 base.seed = s;
             }
-            let base = base.resolve()?;
+            // Checked once up front, so that a bad file fails before any trial runs.
+            base.clone().resolve()?;
             let out = output
                 .out
                 .clone()
                 .unwrap_or_else(|| PathBuf::from("runs").join("scaling"));
-            let opts = trials::TrialsOptions {
+            let total = (trials * dof.len() * learner.len()) as u64 * episodes;
+            let progress = Arc::new(Progress::for_trials(total, "scaling study".into())?);
+            let opts = TrialsOptions {
                 trials,
-                jobs: jobs
-                    .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
+                jobs: jobs(j),
                 out: out.clone(),
                 resume: output.resume,
                 force: output.force,
-                stop: stop_flag()?,
+                monitor: Some(progress.clone()),
             };
+            let learners: Vec<LearnerKind> = learner.iter().map(|&l| l.into()).collect();
             let started = std::time::Instant::now();
-            let s = scaling::run_scaling(&base, &dof, &learner, &opts)?;
-            scaling::print_scaling(&s, &out);
+            let s = scaling::run_scaling(&base, &dof, &learners, &opts)?;
+            progress.finish();
+            output::print_scaling(&s, &out);
             println!("  took {:.1} s", started.elapsed().as_secs_f64());
             Ok(())
         }
@@ -414,22 +409,24 @@ fn real_main() -> Result<()> {
             posture,
             json,
         } => {
-            let skill = skill::Skill::load(&dir)?;
+            let skill = Skill::load(&dir)?;
             if let Some(q) = posture {
-                let answer = skill.posture(&skill::parse_values("--posture", &q)?)?;
+                let answer = skill.posture(&output::parse_values("--posture", &q)?)?;
                 if json {
                     println!("{}", serde_json::to_string_pretty(&answer)?);
                 } else {
-                    skill::print_posture(&answer);
+                    output::print_posture(&answer);
                 }
                 return Ok(());
             }
-            let target = target.expect("clap requires --target without --posture");
-            let answer = skill.query(&skill::parse_values("--target", &target)?)?;
+            let Some(target) = target else {
+                bail!("give --target or --posture");
+            };
+            let answer = skill.query(&output::parse_values("--target", &target)?)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&answer)?);
             } else {
-                skill::print_answer(&answer);
+                output::print_answer(&answer);
             }
             Ok(())
         }
@@ -441,7 +438,10 @@ fn real_main() -> Result<()> {
             Ok(())
         }
         Command::Preset { experiment } => {
-            print!("{}", Config::preset(experiment).resolve()?.to_toml()?);
+            print!(
+                "{}",
+                Config::preset(experiment.into()).resolve()?.to_toml()?
+            );
             Ok(())
         }
     }

@@ -14,8 +14,8 @@ use std::sync::OnceLock;
 
 use rand::{RngExt, SeedableRng};
 use skill_babbling::core::{
-    BabbleRng, ExplorationNoise, Feasible, GaussianNoise, InverseModel, Learner, Plant, Prototypes,
-    Samples, SkillBabbler, SoftmaxNorm, StopRule,
+    BabbleRng, BabblingParams, Check, ExplorationNoise, Feasible, GaussianNoise, InverseModel,
+    Learner, Observers, Plant, Prototypes, Samples, SkillBabbler, SoftmaxNorm, StopRule,
 };
 use skill_babbling::dmp::DmpParams;
 use skill_babbling::evaluation::{Evaluator, RolloutMetric};
@@ -83,44 +83,48 @@ fn fixture() -> &'static Fixture {
     })
 }
 
-/// The paper's babbler (as `/tmp/bin_try.rs`): R = 10, σ_tsk = 0.015, γ = 0.02, the region,
+/// The paper's babbler: R = 10, σ_tsk = 0.015, γ = 0.02, the region,
 /// path-length and feasibility criteria, the paper's noise, parallel rollouts off.
-fn babbler(task: &BinPicking, seed: u64) -> SkillBabbler<&BinPicking, Elm, Prototypes> {
+fn babbler(task: &BinPicking, seed: u64) -> SkillBabbler<Elm, Prototypes> {
     let elm = ElmParams {
         input_scaling: Some(task.input_scaling()),
         ..ElmParams::default()
     };
-    SkillBabbler::builder(task, elm, Prototypes::new(3, 0.02).unwrap())
-        .initial_action(task.initial_action())
-        .rollouts(10)
-        .sigma_task(0.015)
-        .noise(GaussianNoise::diagonal(task.paper_noise()).unwrap())
-        .criterion(task.region_criterion())
-        .criterion(task.path_length_criterion(1.0, SoftmaxNorm::Max).unwrap())
-        .criterion(Feasible)
-        .parallel(false)
-        .seed(seed)
-        .build()
-        .unwrap()
+    SkillBabbler::builder(
+        BabblingParams::new(10, 0.015).check().unwrap(),
+        elm.check().unwrap(),
+        Prototypes::new(3, 0.02).unwrap(),
+        GaussianNoise::diagonal(task.paper_noise()).unwrap(),
+    )
+    .criterion(task.region_criterion())
+    .criterion(task.path_length_criterion(1.0, SoftmaxNorm::Max).unwrap())
+    .criterion(Feasible)
+    .seed(seed)
+    .start_on(task, task.initial_action())
+    .unwrap()
 }
 
 /// The evaluator of the trial: the 64 test targets every 100 episodes, collision-free share.
 fn evaluator(task: &BinPicking) -> Evaluator {
-    Evaluator::new(vec![task.test_set()], 100)
-        .unwrap()
-        .with_rollout_metric(RolloutMetric::collision_free())
+    Evaluator::new(
+        std::sync::Arc::new(task.clone()),
+        vec![task.test_set()],
+        100,
+    )
+    .unwrap()
+    .with_rollout_metric(RolloutMetric::collision_free())
 }
 
 /// A babbler after [`WARM_UP`] episodes, the workspace and the learner in a typical state.
-fn warm_babbler(task: &BinPicking) -> SkillBabbler<&BinPicking, Elm, Prototypes> {
+fn warm_babbler(task: &BinPicking) -> SkillBabbler<Elm, Prototypes> {
     let mut b = babbler(task, 1);
     for _ in 0..WARM_UP {
-        b.step().unwrap();
+        b.step(task).unwrap();
     }
     b
 }
 
-/// One trial as `/tmp/bin_try.rs`: 5000 episodes, seed 1, with the 51 evaluations (episode 0,
+/// One trial: 5000 episodes, seed 1, with the 51 evaluations (episode 0,
 /// 100, …, 5000). Building the babbler and the evaluator is not timed.
 #[divan::bench(sample_count = 3, sample_size = 1)]
 fn trial_5000(bencher: divan::Bencher) {
@@ -129,7 +133,9 @@ fn trial_5000(bencher: divan::Bencher) {
     bencher
         .with_inputs(|| (babbler(task, 1), evaluator(task)))
         .bench_local_values(|(mut b, mut ev)| {
-            b.run(&stop, &mut [&mut ev]).unwrap();
+            let freq = ev.frequency();
+            b.run(task, &stop, &mut Observers::new().with(&mut ev, freq))
+                .unwrap();
             (b, ev)
         });
 }
@@ -204,9 +210,9 @@ fn babbled_actions() -> &'static [Vec<f64>] {
         let mut b = babbler(&fixture().task, 1);
         let mut actions = Vec::new();
         for e in 1..=5000 {
-            let report = b.step().unwrap();
+            let report = b.step(&fixture().task).unwrap();
             if e % 50 == 0 {
-                actions.extend(report.actions);
+                actions.extend(report.actions.to_vecs());
             }
         }
         actions
@@ -239,7 +245,11 @@ fn elm_and_batches() -> (Elm, Vec<Samples>) {
     let y_ini = task.initial_action();
     let x_ini = task.rollout(&y_ini).outcome;
     let mut rng = BabbleRng::seed_from_u64(3);
-    let elm = params.init(&x_ini, &y_ini, &mut rng).unwrap();
+    let elm = params
+        .check()
+        .unwrap()
+        .init(&x_ini, &y_ini, &mut rng)
+        .unwrap();
     let batches = (0..ACTIONS)
         .map(|b| {
             let mut s = Samples::new(3, y_ini.len());
@@ -286,8 +296,9 @@ fn elm_predict(bencher: divan::Bencher) {
 /// (evaluation excluded); the babbler goes on between samples.
 #[divan::bench(sample_count = 100, sample_size = 10)]
 fn episode(bencher: divan::Bencher) {
-    let mut b = warm_babbler(&fixture().task);
-    bencher.bench_local(|| b.step().unwrap());
+    let task = &fixture().task;
+    let mut b = warm_babbler(task);
+    bencher.bench_local(|| b.step(task).unwrap());
 }
 
 /// One evaluation of the 64 test targets (predict, clip, rollout, collision-free share) of the
@@ -297,5 +308,5 @@ fn evaluation(bencher: divan::Bencher) {
     let task = &fixture().task;
     let b = warm_babbler(task);
     let ev = evaluator(task);
-    bencher.bench_local(|| ev.evaluate(task, b.model(), None, b.episode()));
+    bencher.bench_local(|| ev.evaluate(b.model(), None, b.episode()).unwrap());
 }

@@ -3,10 +3,11 @@
 
 use rand::{RngExt, SeedableRng};
 use skill_babbling::core::{
-    BabbleRng, GaussianNoise, InverseModel, Prototypes, Samples, SkillBabbler,
+    BabbleRng, BabblingParams, Check, GaussianNoise, InverseModel, Prototypes, Samples,
+    SkillBabbler,
 };
 use skill_babbling::learners::{Elm, ElmParams, RlsRule, RlsUpdate};
-use skill_babbling::tasks::planar_arm::PlanarArm;
+use skill_babbling::tasks::planar_arm::{PlanarArm, paper_sigma_act};
 
 fn main() {
     divan::main();
@@ -18,20 +19,20 @@ fn main() {
 fn episode(bencher: divan::Bencher, dof: usize) {
     let arm = PlanarArm::paper(dof).unwrap();
     let y_ini = arm.home_posture();
-    let sigma_act = 0.2 * (10.0 / dof as f64).sqrt();
-    let mut babbler =
-        SkillBabbler::builder(arm, ElmParams::default(), Prototypes::new(2, 0.1).unwrap())
-            .initial_action(y_ini)
-            .rollouts(10)
-            .sigma_task(0.075)
-            .noise(GaussianNoise::isotropic(sigma_act).unwrap())
-            .seed(1)
-            .build()
-            .unwrap();
+    let sigma_act = paper_sigma_act(dof);
+    let mut babbler = SkillBabbler::builder(
+        BabblingParams::new(10, 0.075).check().unwrap(),
+        ElmParams::default().check().unwrap(),
+        Prototypes::new(2, 0.1).unwrap(),
+        GaussianNoise::isotropic(sigma_act).unwrap(),
+    )
+    .seed(1)
+    .start_on(&arm, y_ini)
+    .unwrap();
     for _ in 0..200 {
-        babbler.step().unwrap();
+        babbler.step(&arm).unwrap();
     }
-    bencher.bench_local(|| babbler.step().unwrap());
+    bencher.bench_local(|| babbler.step(&arm).unwrap());
 }
 
 fn rls_model(update: RlsUpdate, rule: RlsRule, dof: usize) -> (Elm, Vec<Samples>) {
@@ -41,7 +42,13 @@ fn rls_model(update: RlsUpdate, rule: RlsRule, dof: usize) -> (Elm, Vec<Samples>
         rule,
         ..ElmParams::default()
     };
-    let model = Elm::new(params, &[0.5, 0.2], &vec![0.3; dof], &mut rng).unwrap();
+    let model = Elm::new(
+        params.check().unwrap(),
+        &[0.5, 0.2],
+        &vec![0.3; dof],
+        &mut rng,
+    )
+    .unwrap();
     let batches = (0..64)
         .map(|_| {
             let mut s = Samples::new(2, dof);

@@ -7,8 +7,8 @@
 //! Run with `cargo run --release --example custom_plant`.
 
 use skill_babbling::core::{
-    ActionBounds, GaussianNoise, InverseModel, Plant, Prototypes, Rollout, SkillBabbler, StopRule,
-    WorkspaceModel,
+    ActionBounds, BabblingParams, Check, GaussianNoise, InverseModel, Observers, Plant, Prototypes,
+    Rollout, SkillBabbler, StopRule, WorkspaceModel,
 };
 use skill_babbling::learners::ElmParams;
 
@@ -39,20 +39,22 @@ fn main() -> skill_babbling::Result<()> {
         joints: ActionBounds::new(vec![-0.5, -0.6, -0.5], vec![0.5, 0.6, 0.5])?,
     };
     let gamma = 0.1;
-    let mut babbler =
-        SkillBabbler::builder(plant, ElmParams::default(), Prototypes::new(2, gamma)?)
-            .initial_action(vec![0.0, 0.0, 0.0]) // the "demonstration": looking straight ahead
-            .rollouts(10)
-            .sigma_task(0.75 * gamma)
-            .noise(GaussianNoise::isotropic(0.05)?)
-            .seed(7)
-            .build()?;
+    let mut babbler = SkillBabbler::builder(
+        BabblingParams::new(10, 0.75 * gamma).check()?,
+        ElmParams::default().check()?,
+        Prototypes::new(2, gamma)?,
+        GaussianNoise::isotropic(0.05)?,
+    )
+    .seed(7)
+    // The "demonstration": looking straight ahead.
+    .start_on(&plant, vec![0.0, 0.0, 0.0])?;
     let reason = babbler.run(
+        &plant,
         &StopRule {
             max_episodes: Some(2000),
             patience: Some(100),
         },
-        &mut [],
+        &mut Observers::new(),
     )?;
     println!(
         "stopped after {} episodes ({reason:?}), {} prototypes",
@@ -62,8 +64,8 @@ fn main() -> skill_babbling::Result<()> {
 
     for target in [[0.0, 0.0], [0.5, 0.2], [-0.8, -0.5], [1.0, 0.6]] {
         let mut q = babbler.model().predict(&target);
-        babbler.plant().joints.clip(&mut q);
-        let x = babbler.plant().rollout(&q).outcome;
+        plant.joints.clip(&mut q);
+        let x = plant.rollout(&q).outcome;
         let err = ((x[0] - target[0]).powi(2) + (x[1] - target[1]).powi(2)).sqrt();
         println!(
             "target ({:5.2}, {:5.2}) -> joints ({:6.3}, {:6.3}, {:6.3}) -> error {:.4}{}",

@@ -1,4 +1,4 @@
-//! Coverage measures of the planar-arm experiments (SPEC 3).
+//! Coverage measures of the planar-arm experiments (Sect. 4.2.1 and 4.3, docs/design.md §3).
 //!
 //! - [`alpha_shape_area`]: the area of the alpha shape of a 2-D point set, the summed area of the
 //!   Delaunay triangles whose circumradius is below the alpha radius, holes left open.
@@ -457,18 +457,15 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
     use std::path::Path;
 
-    /// The shared reference data, `../shared` beside the repository root.
-    const ALPHA_DIR: &str = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../../shared/data/alpha_shapes/"
-    );
+    /// The alpha-shape reference data kept in the crate (see `tests/data/README.md`).
+    const ALPHA_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/alpha_shapes/");
 
     fn read_reference(name: &str) -> String {
         let path = Path::new(ALPHA_DIR).join(name);
         std::fs::read_to_string(&path).unwrap_or_else(|e| {
             panic!(
-                "cannot read the reference data {} ({e}): the tests need the shared folder \
-                 `shared/` beside the repository root (../shared from it)",
+                "cannot read the reference data {} ({e}): it belongs in the crate's \
+                 tests/data/alpha_shapes",
                 path.display()
             )
         })

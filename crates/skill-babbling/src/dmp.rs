@@ -1,4 +1,4 @@
-//! Dynamic movement primitives (Sect. 5.1 of the paper, SPEC 3): the perturbed spring-damper
+//! Dynamic movement primitives (Sect. 5.1, docs/design.md §4): the perturbed spring-damper
 //! `τ ü = κ (g − u) − δ u̇ + p(c)` driven by a linear phase, and its least-squares fit (12)-(13).
 //!
 //! Time runs in steps (dt = 1) with semi-implicit Euler, 0-based step j:
@@ -35,7 +35,7 @@ pub struct DmpParams {
     pub basis: usize,
     /// ρ, width of every basis function (> 0); absent means 0.5/(G−1), half the centre spacing.
     /// With ρ = 1/(G−1) neighbours overlap so much that the fit is ill-conditioned: the weights
-    /// alternate in sign and std(ω), which sets the exploration noise, doubles (SPEC 3).
+    /// alternate in sign and std(ω), which sets the exploration noise, doubles (docs/design.md §4).
     pub width: Option<f64>,
 }
 

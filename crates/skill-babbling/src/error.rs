@@ -4,6 +4,7 @@ use std::fmt;
 
 /// Everything that can go wrong in the library, each variant naming the offending value.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum Error {
     /// A setting outside its allowed range (checked before anything runs).
     #[error("invalid setting `{name}` = {value}: must be {allowed}")]
@@ -40,12 +41,41 @@ pub enum Error {
     /// The initial action gives no usable outcome, so babbling cannot start.
     #[error("the initial action gives a non-finite outcome {0:?}: babbling needs a valid start")]
     InvalidStart(Vec<f64>),
+    /// Settings that do not fit together, or a settings file that cannot be parsed.
+    #[error("invalid settings: {0}")]
+    Config(String),
     /// A saved state that does not fit the component it is loaded into.
     #[error("incompatible state: {0}")]
     IncompatibleState(String),
     /// An error raised by an observer (logging, checkpointing, evaluation).
     #[error("observer failed: {0}")]
     Observer(#[source] Box<dyn std::error::Error + Send + Sync>),
+    /// A plant that could not execute a batch at all (a lost connection, an exception in a
+    /// simulator), as opposed to a failed rollout, which it reports as a non-finite outcome.
+    #[error("the plant failed: {0}")]
+    Plant(#[source] Box<dyn std::error::Error + Send + Sync>),
+    /// A file that could not be read or written.
+    #[error("{action} {path}: {source}")]
+    Io {
+        /// What was being done, e.g. "cannot write".
+        action: String,
+        /// The file or folder.
+        path: std::path::PathBuf,
+        /// The operating system's error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A file whose contents are not what the library wrote (corrupt, edited or of another
+    /// format).
+    #[error("{path} is not a valid {what}: {reason}")]
+    File {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What it should hold, e.g. "skill file".
+        what: String,
+        /// What is wrong with it.
+        reason: String,
+    },
 }
 
 /// Shorthand for results of this library.
@@ -62,6 +92,32 @@ impl Error {
             name: name.into(),
             value: value.to_string(),
             allowed: allowed.into(),
+        }
+    }
+
+    /// An [`Error::Io`] for `path`.
+    pub fn io(
+        action: impl Into<String>,
+        path: impl Into<std::path::PathBuf>,
+        source: std::io::Error,
+    ) -> Self {
+        Error::Io {
+            action: action.into(),
+            path: path.into(),
+            source,
+        }
+    }
+
+    /// An [`Error::File`] for `path`.
+    pub fn file(
+        path: impl Into<std::path::PathBuf>,
+        what: impl Into<String>,
+        reason: impl fmt::Display,
+    ) -> Self {
+        Error::File {
+            path: path.into(),
+            what: what.into(),
+            reason: reason.to_string(),
         }
     }
 

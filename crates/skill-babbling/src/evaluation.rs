@@ -3,17 +3,17 @@
 //! It only queries the model and executes actions on the plant: it never trains the model and
 //! never touches the run's random stream, so evaluating does not change the run.
 
-use crate::core::Rollout;
 use crate::core::{
-    Control, EpisodeReport, InverseModel, Observer, Plant, SeedSelection, SkillBabbler,
-    WorkspaceModel,
+    Control, EpisodeReport, Frequency, InverseModel, Observer, Plant, Rollout, Rows, SkillBabbler,
+    WorkspaceModel, predict_clipped,
 };
 use crate::coverage::{WorkspaceCoverage, reach_coverage};
 use crate::error::{Result, check};
-use crate::metrics::{ErrorStats, error_stats, execute, outcome_error};
+use crate::metrics::{ErrorStats, error_stats, outcome_error};
 use serde::{Deserialize, Serialize};
+use std::borrow::Cow;
 use std::collections::BTreeMap;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, MutexGuard};
 
 /// A fixed set of test targets for the reaching error (8), with how it was made.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -34,7 +34,7 @@ pub struct TestSet {
 
 /// A target counts as reached for the coverage of a test set below this error (10 cm, Sect. 4.2.1).
 pub const REACHED: f64 = 0.10;
-/// Alpha radius of the coverage's alpha shapes, relative to the test grid's spacing (SPEC 3).
+/// Alpha radius of the coverage's alpha shapes per test-grid spacing (docs/design.md §3).
 pub const ALPHA_PER_SPACING: f64 = 0.9;
 
 /// The reaching-error statistics (8) of every test set at one episode, with the coverages.
@@ -79,6 +79,34 @@ impl Evaluation {
     }
 }
 
+/// The name of a rollout metric, the key under which evaluations report it.
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct MetricKey(Cow<'static, str>);
+
+impl MetricKey {
+    /// The share of feasible (for bin picking: collision-free) motions.
+    pub const COLLISION_FREE: MetricKey = MetricKey(Cow::Borrowed("collision_free"));
+    /// The jerk of a motion relative to the demonstration's (via points).
+    pub const RELATIVE_JERK: MetricKey = MetricKey(Cow::Borrowed("relative_jerk"));
+
+    /// A metric of the user's own, reported under `name`.
+    pub fn custom(name: impl Into<String>) -> Self {
+        MetricKey(Cow::Owned(name.into()))
+    }
+
+    /// The name as written in files.
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+}
+
+impl std::fmt::Display for MetricKey {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
 /// Reaching errors on one test set.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SetEvaluation {
@@ -89,50 +117,115 @@ pub struct SetEvaluation {
     /// Mean over the targets of each of the evaluator's rollout metrics, by name (e.g. the
     /// relative jerk, or the share of collision-free motions).
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
-    pub rollout_metrics: BTreeMap<String, f64>,
+    pub rollout_metrics: BTreeMap<MetricKey, f64>,
     /// Coverage C of Sect. 4.2.1: alpha-shape area of the targets reached with an error below
     /// [`REACHED`] over that of all targets (2-D test grids only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub coverage: Option<f64>,
 }
 
-/// Evaluates the model on test sets at episode 0 and every `every` episodes.
-#[derive(Clone, Debug)]
+/// The evaluations of a run, shared between the [`Evaluator`] that makes them and the
+/// observers that report them (log, progress): a cheap handle to one list.
+#[derive(Clone, Debug, Default)]
+pub struct EvaluationLog(Arc<Mutex<Vec<Evaluation>>>);
+
+impl EvaluationLog {
+    fn lock(&self) -> MutexGuard<'_, Vec<Evaluation>> {
+        // A panic elsewhere cannot leave a half-pushed list: recover it as it is.
+        self.0.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// The most recent evaluation.
+    pub fn latest(&self) -> Option<Evaluation> {
+        self.lock().last().cloned()
+    }
+
+    /// The evaluation made at `episode`, if any.
+    pub fn at(&self, episode: u64) -> Option<Evaluation> {
+        self.lock()
+            .iter()
+            .rev()
+            .find(|e| e.episode == episode)
+            .cloned()
+    }
+
+    /// All evaluations, oldest first.
+    pub fn all(&self) -> Vec<Evaluation> {
+        self.lock().clone()
+    }
+
+    /// Number of evaluations.
+    pub fn len(&self) -> usize {
+        self.lock().len()
+    }
+
+    /// Whether there is none.
+    pub fn is_empty(&self) -> bool {
+        self.lock().is_empty()
+    }
+
+    /// Appends an evaluation.
+    pub fn push(&self, evaluation: Evaluation) {
+        self.lock().push(evaluation);
+    }
+
+    /// Replaces the list by `history` up to `episode` (a resumed run).
+    pub fn restore(&self, mut history: Vec<Evaluation>, episode: u64) {
+        history.retain(|e| e.episode <= episode);
+        *self.lock() = history;
+    }
+}
+
+/// Evaluates the model on test sets at episode 0 and every `every` episodes, executing the
+/// test targets on its own handle to the plant.
+#[derive(Clone)]
 pub struct Evaluator {
+    plant: Arc<dyn Plant>,
     sets: Vec<TestSet>,
     every: u64,
-    history: Vec<Evaluation>,
+    parallel: bool,
+    history: EvaluationLog,
     workspace: Option<(WorkspaceCoverage, f64)>,
     rollout_metrics: Vec<RolloutMetric>,
+}
+
+impl std::fmt::Debug for Evaluator {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Evaluator")
+            .field("sets", &self.sets.len())
+            .field("every", &self.every)
+            .field("rollout_metrics", &self.rollout_metrics)
+            .finish_non_exhaustive()
+    }
 }
 
 /// A named figure of merit of one test rollout (e.g. its jerk relative to the demonstration's,
 /// or 1 for a collision-free motion and 0 otherwise); evaluations report its mean over a set.
 #[derive(Clone)]
 pub struct RolloutMetric {
-    name: String,
+    name: MetricKey,
     metric: Arc<dyn Fn(&Rollout) -> f64 + Send + Sync>,
 }
 
 impl RolloutMetric {
     /// The metric `metric`, reported as `name`.
-    pub fn new(
-        name: impl Into<String>,
-        metric: impl Fn(&Rollout) -> f64 + Send + Sync + 'static,
-    ) -> Self {
+    pub fn new(name: MetricKey, metric: impl Fn(&Rollout) -> f64 + Send + Sync + 'static) -> Self {
         RolloutMetric {
-            name: name.into(),
+            name,
             metric: Arc::new(metric),
         }
     }
 
-    /// The share of feasible motions ([`Rollout::feasible`]), reported as `collision_free`.
+    /// The share of feasible motions ([`Rollout::feasible`]), reported as
+    /// [`MetricKey::COLLISION_FREE`].
     pub fn collision_free() -> Self {
-        RolloutMetric::new("collision_free", |r| if r.feasible { 1.0 } else { 0.0 })
+        RolloutMetric::new(MetricKey::COLLISION_FREE, |r| {
+            if r.feasible { 1.0 } else { 0.0 }
+        })
     }
 
-    /// The name it is reported under.
-    pub fn name(&self) -> &str {
+    /// The key it is reported under.
+    pub fn name(&self) -> &MetricKey {
         &self.name
     }
 
@@ -149,19 +242,35 @@ impl std::fmt::Debug for RolloutMetric {
 }
 
 impl Evaluator {
-    /// An evaluator of `sets` every `every` (≥ 1) episodes; each set needs at least one target.
-    pub fn new(sets: Vec<TestSet>, every: u64) -> Result<Self> {
+    /// An evaluator of `sets` on `plant` every `every` (≥ 1) episodes; each set needs at least
+    /// one target of the plant's outcome dimension.
+    pub fn new(plant: Arc<dyn Plant>, sets: Vec<TestSet>, every: u64) -> Result<Self> {
         check::at_least("eval_every", every as usize, 1)?;
         for s in &sets {
             check::at_least(&format!("test set `{}` size", s.name), s.targets.len(), 1)?;
+            if let Some(t) = s.targets.iter().find(|t| t.len() != plant.outcome_dim()) {
+                return Err(crate::Error::dimension(
+                    format!("test set `{}` target", s.name),
+                    plant.outcome_dim(),
+                    t.len(),
+                ));
+            }
         }
         Ok(Evaluator {
+            plant,
             sets,
             every,
-            history: Vec::new(),
+            parallel: false,
+            history: EvaluationLog::default(),
             workspace: None,
             rollout_metrics: Vec::new(),
         })
+    }
+
+    /// Executes the test targets of a set on rayon's thread pool (results never depend on it).
+    pub fn parallel(mut self, parallel: bool) -> Self {
+        self.parallel = parallel;
+        self
     }
 
     /// Also reports, per test set, the mean of `metric` over the targets' rollouts (any number
@@ -179,60 +288,72 @@ impl Evaluator {
     }
 
     /// Evaluates `model` on every set now, and the workspace model's coverage if one is given.
-    pub fn evaluate<P: Plant + ?Sized, G: InverseModel + ?Sized>(
+    /// Actions are clipped to the plant's bounds, as the babbler executes them.
+    pub fn evaluate<G: InverseModel + ?Sized>(
         &self,
-        plant: &P,
         model: &G,
         workspace: Option<&dyn WorkspaceModel>,
         episode: u64,
-    ) -> Evaluation {
-        let sets = self
-            .sets
-            .iter()
-            .map(|s| {
-                let mut action = vec![0.0; model.output_dim()];
-                let mut metric_sums = vec![0.0; self.rollout_metrics.len()];
-                let errors: Vec<f64> = s
-                    .targets
-                    .iter()
-                    .map(|x| {
-                        let rollout = execute(plant, model, x, &mut action);
-                        for (sum, m) in metric_sums.iter_mut().zip(&self.rollout_metrics) {
-                            *sum += m.of(&rollout);
-                        }
+    ) -> Result<Evaluation> {
+        let plant = &*self.plant;
+        let mut sets = Vec::with_capacity(self.sets.len());
+        for s in &self.sets {
+            let targets = Rows::from_rows(plant.outcome_dim(), &s.targets)?;
+            let actions = predict_clipped(model, plant.action_bounds(), &targets)?;
+            let rollouts = plant.rollout_batch(actions.as_slice(), self.parallel)?;
+            let mut metric_sums = vec![0.0; self.rollout_metrics.len()];
+            let errors: Vec<f64> = rollouts
+                .iter()
+                .zip(&s.targets)
+                .map(|(rollout, x)| {
+                    for (sum, m) in metric_sums.iter_mut().zip(&self.rollout_metrics) {
+                        *sum += m.of(rollout);
+                    }
+                    if rollout.outcome.len() == x.len() {
                         outcome_error(&rollout.outcome, x, s.point_dim)
-                    })
-                    .collect();
-                let two_d = s.targets.iter().all(|t| t.len() == 2)
-                    && s.spacing > 0.0
-                    && s.point_dim.is_none();
-                let alpha = ALPHA_PER_SPACING * s.spacing;
-                SetEvaluation {
-                    name: s.name.clone(),
-                    // Sets are non-empty (checked in `new`), so statistics exist.
-                    error: error_stats(&errors).expect("non-empty test set"),
-                    // A grid whose alpha shape has no area has no coverage to report.
-                    rollout_metrics: self
-                        .rollout_metrics
-                        .iter()
-                        .zip(&metric_sums)
-                        .map(|(m, sum)| (m.name.clone(), sum / s.targets.len() as f64))
-                        .collect(),
-                    coverage: two_d
-                        .then(|| reach_coverage(&s.targets, &errors, REACHED, alpha).ok())
-                        .flatten(),
-                }
-            })
-            .collect();
+                    } else {
+                        f64::INFINITY
+                    }
+                })
+                .collect();
+            let two_d =
+                s.targets.iter().all(|t| t.len() == 2) && s.spacing > 0.0 && s.point_dim.is_none();
+            let alpha = ALPHA_PER_SPACING * s.spacing;
+            sets.push(SetEvaluation {
+                name: s.name.clone(),
+                // Sets are non-empty (checked in `new`), so statistics exist.
+                error: error_stats(&errors).expect("non-empty test set"),
+                rollout_metrics: self
+                    .rollout_metrics
+                    .iter()
+                    .zip(&metric_sums)
+                    .map(|(m, sum)| (m.name.clone(), sum / s.targets.len() as f64))
+                    .collect(),
+                // A grid whose alpha shape has no area has no coverage to report.
+                coverage: two_d
+                    .then(|| reach_coverage(&s.targets, &errors, REACHED, alpha).ok())
+                    .flatten(),
+            });
+        }
         let workspace_coverage = match (&self.workspace, workspace) {
             (Some((cov, gamma)), Some(ws)) => cov.share_of_model(ws, *gamma).ok(),
             _ => None,
         };
-        Evaluation {
+        Ok(Evaluation {
             episode,
             sets,
             workspace_coverage,
-        }
+        })
+    }
+
+    /// The frequency to register this evaluator's observer with.
+    pub fn frequency(&self) -> Frequency {
+        Frequency::Every(self.every)
+    }
+
+    /// The plant the targets are executed on.
+    pub fn plant(&self) -> &Arc<dyn Plant> {
+        &self.plant
     }
 
     /// Whether episode `episode` is an evaluation point.
@@ -240,20 +361,19 @@ impl Evaluator {
         episode % self.every == 0
     }
 
-    /// All evaluations so far, oldest first.
-    pub fn history(&self) -> &[Evaluation] {
+    /// The evaluations so far: a handle that other observers can keep.
+    pub fn history(&self) -> &EvaluationLog {
         &self.history
     }
 
     /// The most recent evaluation.
-    pub fn latest(&self) -> Option<&Evaluation> {
-        self.history.last()
+    pub fn latest(&self) -> Option<Evaluation> {
+        self.history.latest()
     }
 
     /// Continues a resumed run: keeps evaluations up to `episode`.
-    pub fn restore(&mut self, mut history: Vec<Evaluation>, episode: u64) {
-        history.retain(|e| e.episode <= episode);
-        self.history = history;
+    pub fn restore(&mut self, history: Vec<Evaluation>, episode: u64) {
+        self.history.restore(history, episode);
     }
 
     /// The test sets.
@@ -262,41 +382,22 @@ impl Evaluator {
     }
 }
 
-impl<P, G, W, S> Observer<SkillBabbler<P, G, W, S>> for Evaluator
-where
-    P: Plant,
-    G: InverseModel,
-    W: WorkspaceModel,
-    S: SeedSelection,
-{
-    fn start(&mut self, babbler: &SkillBabbler<P, G, W, S>) -> Result<()> {
+/// Register with [`Evaluator::frequency`]: the start hook evaluates the untrained model (or,
+/// on a resume, the current one if it is due and not yet evaluated), the episode hook the
+/// model after the episode.
+impl<G: InverseModel, W: WorkspaceModel> Observer<SkillBabbler<G, W>> for Evaluator {
+    fn start(&mut self, babbler: &SkillBabbler<G, W>) -> Result<()> {
         let e = babbler.episode();
-        if self.history.last().is_none_or(|h| h.episode < e) && (e == 0 || self.is_due(e)) {
-            let ev = self.evaluate(
-                babbler.plant(),
-                babbler.model(),
-                Some(babbler.workspace()),
-                e,
-            );
+        if self.history.latest().is_none_or(|h| h.episode < e) && (e == 0 || self.is_due(e)) {
+            let ev = self.evaluate(babbler.model(), Some(babbler.workspace()), e)?;
             self.history.push(ev);
         }
         Ok(())
     }
 
-    fn observe(
-        &mut self,
-        babbler: &SkillBabbler<P, G, W, S>,
-        report: &EpisodeReport,
-    ) -> Result<Control> {
-        if self.is_due(report.episode) {
-            let ev = self.evaluate(
-                babbler.plant(),
-                babbler.model(),
-                Some(babbler.workspace()),
-                report.episode,
-            );
-            self.history.push(ev);
-        }
+    fn episode(&mut self, babbler: &SkillBabbler<G, W>, report: &EpisodeReport) -> Result<Control> {
+        let ev = self.evaluate(babbler.model(), Some(babbler.workspace()), report.episode)?;
+        self.history.push(ev);
         Ok(Control::Continue)
     }
 }

@@ -13,6 +13,7 @@ pub mod coverage;
 pub mod dmp;
 pub mod error;
 pub mod evaluation;
+pub mod experiments;
 pub mod learners;
 pub mod metrics;
 pub mod tasks;

@@ -2,29 +2,34 @@
 //! the accuracy of a 10-joint planar-arm run.
 
 use skill_babbling::core::{
-    ActionBounds, EpisodeReport, GaussianNoise, Plant, Prototypes, Rollout, SkillBabbler, StopRule,
-    WorkspaceModel,
+    ActionBounds, BabblingParams, Check, EpisodeReport, Frequency, GaussianNoise, Observers, Plant,
+    Prototypes, Rollout, SkillBabbler, StopRule, WorkspaceModel,
 };
 use skill_babbling::evaluation::Evaluator;
-use skill_babbling::learners::ElmParams;
-use skill_babbling::tasks::planar_arm::{PlanarArm, paper_test_sets};
+use skill_babbling::learners::{Elm, ElmParams};
+use skill_babbling::tasks::planar_arm::{PlanarArm, paper_sigma_act, paper_test_sets};
+use std::sync::Arc;
 
-fn arm_babbler(
-    dof: usize,
-    seed: u64,
-    parallel: bool,
-) -> SkillBabbler<PlanarArm, skill_babbling::learners::Elm, Prototypes> {
-    let arm = PlanarArm::paper(dof).unwrap();
-    let y_ini = arm.home_posture();
-    SkillBabbler::builder(arm, ElmParams::default(), Prototypes::new(2, 0.1).unwrap())
-        .initial_action(y_ini)
-        .rollouts(10)
-        .sigma_task(0.075)
-        .noise(GaussianNoise::isotropic(0.2 * (10.0 / dof as f64).sqrt()).unwrap())
-        .parallel(parallel)
-        .seed(seed)
-        .build()
-        .unwrap()
+type ArmBabbler = SkillBabbler<Elm, Prototypes>;
+
+fn arm(dof: usize) -> PlanarArm {
+    PlanarArm::paper(dof).unwrap()
+}
+
+fn arm_babbler(dof: usize, seed: u64, parallel: bool) -> ArmBabbler {
+    let arm = arm(dof);
+    SkillBabbler::builder(
+        BabblingParams::new(10, 0.075)
+            .parallel(parallel)
+            .check()
+            .unwrap(),
+        ElmParams::default().check().unwrap(),
+        Prototypes::new(2, 0.1).unwrap(),
+        GaussianNoise::isotropic(paper_sigma_act(dof)).unwrap(),
+    )
+    .seed(seed)
+    .start_on(&arm, arm.home_posture())
+    .unwrap()
 }
 
 /// Everything of a report but its timing.
@@ -52,7 +57,8 @@ fn records(threads: usize, parallel: bool, seed: u64) -> Vec<String> {
         .unwrap();
     pool.install(|| {
         let mut b = arm_babbler(10, seed, parallel);
-        (0..40).map(|_| record(&b.step().unwrap())).collect()
+        let plant = arm(10);
+        (0..40).map(|_| record(&b.step(&plant).unwrap())).collect()
     })
 }
 
@@ -71,12 +77,19 @@ fn same_seed_same_records_on_one_and_two_threads() {
 #[test]
 fn ten_joint_arm_reaches_paper_accuracy() {
     let mut b = arm_babbler(10, 1, false);
-    let sets = paper_test_sets(b.plant()).unwrap();
-    let mut eval = Evaluator::new(sets, 100).unwrap();
-    b.run(&StopRule::after(300), &mut [&mut eval]).unwrap();
+    let plant = arm(10);
+    let sets = paper_test_sets(&plant).unwrap();
+    let mut eval = Evaluator::new(Arc::new(arm(10)), sets, 100).unwrap();
+    let freq = eval.frequency();
+    b.run(
+        &plant,
+        &StopRule::after(300),
+        &mut Observers::new().with(&mut eval, freq),
+    )
+    .unwrap();
     let last = eval.latest().unwrap();
     assert_eq!(last.episode, 300);
-    let first = &eval.history()[0];
+    let first = &eval.history().all()[0];
     assert_eq!(first.episode, 0);
     let median5 = last.sets[0].error.median;
     assert!(
@@ -99,10 +112,17 @@ fn ten_joint_arm_reaches_paper_accuracy() {
 fn evaluation_does_not_change_the_run() {
     let mut plain = arm_babbler(10, 3, false);
     let mut observed = arm_babbler(10, 3, false);
-    let mut eval = Evaluator::new(paper_test_sets(observed.plant()).unwrap(), 1).unwrap();
+    let plant = arm(10);
+    let mut eval = Evaluator::new(Arc::new(arm(10)), paper_test_sets(&plant).unwrap(), 1).unwrap();
     let stop = StopRule::after(20);
-    observed.run(&stop, &mut [&mut eval]).unwrap();
-    plain.run(&stop, &mut []).unwrap();
+    observed
+        .run(
+            &plant,
+            &stop,
+            &mut Observers::new().with(&mut eval, Frequency::Always),
+        )
+        .unwrap();
+    plain.run(&plant, &stop, &mut Observers::new()).unwrap();
     assert_eq!(eval.history().len(), 21);
     let x = [0.3, 0.4];
     assert_eq!(
@@ -114,17 +134,22 @@ fn evaluation_does_not_change_the_run() {
 
 #[test]
 fn resumed_run_equals_uninterrupted_run() {
+    let plant = arm(10);
     let mut whole = arm_babbler(10, 9, false);
-    let whole: Vec<String> = (0..30).map(|_| record(&whole.step().unwrap())).collect();
+    let whole: Vec<String> = (0..30)
+        .map(|_| record(&whole.step(&plant).unwrap()))
+        .collect();
     let mut first = arm_babbler(10, 9, false);
-    let mut parts: Vec<String> = (0..12).map(|_| record(&first.step().unwrap())).collect();
+    let mut parts: Vec<String> = (0..12)
+        .map(|_| record(&first.step(&plant).unwrap()))
+        .collect();
     let saved = serde_json::to_string(&first.state()).unwrap();
     drop(first);
     let mut second = arm_babbler(10, 9, false);
     second
         .restore(serde_json::from_str(&saved).unwrap())
         .unwrap();
-    parts.extend((12..30).map(|_| record(&second.step().unwrap())));
+    parts.extend((12..30).map(|_| record(&second.step(&plant).unwrap())));
     assert_eq!(whole, parts);
 }
 
@@ -133,11 +158,12 @@ fn patience_stops_a_converged_run() {
     let mut b = arm_babbler(2, 1, false);
     let reason = b
         .run(
+            &arm(2),
             &StopRule {
                 max_episodes: Some(5000),
                 patience: Some(30),
             },
-            &mut [],
+            &mut Observers::new(),
         )
         .unwrap();
     assert_eq!(reason, skill_babbling::core::StopReason::Converged);
@@ -171,29 +197,28 @@ impl Plant for Flaky {
     }
 }
 
-fn flaky(wrong_length: bool) -> SkillBabbler<Flaky, skill_babbling::learners::Elm, Prototypes> {
+fn flaky(wrong_length: bool) -> (Flaky, ArmBabbler) {
     let plant = Flaky {
         bounds: ActionBounds::new(vec![-1.0, -1.0], vec![1.0, 1.0]).unwrap(),
         wrong_length,
     };
-    SkillBabbler::builder(
-        plant,
-        ElmParams::default(),
+    let b = SkillBabbler::builder(
+        BabblingParams::new(10, 0.3).check().unwrap(),
+        ElmParams::default().check().unwrap(),
         Prototypes::new(1, 0.05).unwrap(),
+        GaussianNoise::isotropic(0.3).unwrap(),
     )
-    .initial_action(vec![0.0, 0.0])
-    .sigma_task(0.3)
-    .noise(GaussianNoise::isotropic(0.3).unwrap())
-    .build()
-    .unwrap()
+    .start_on(&plant, vec![0.0, 0.0])
+    .unwrap();
+    (plant, b)
 }
 
 #[test]
 fn non_finite_outcomes_get_weight_zero_and_are_counted() {
-    let mut b = flaky(false);
+    let (plant, mut b) = flaky(false);
     let mut invalid = 0;
     for _ in 0..50 {
-        let r = b.step().unwrap();
+        let r = b.step(&plant).unwrap();
         for (i, ro) in r.rollouts.iter().enumerate() {
             if ro.outcome[0].is_nan() {
                 assert_eq!(r.weights[i], 0.0);
@@ -217,52 +242,41 @@ fn non_finite_outcomes_get_weight_zero_and_are_counted() {
 
 #[test]
 fn wrong_outcome_length_is_an_error() {
-    let mut b = flaky(true);
+    let (plant, mut b) = flaky(true);
     let err = (0..50)
-        .find_map(|_| b.step().err())
+        .find_map(|_| b.step(&plant).err())
         .expect("no error raised");
     assert!(err.to_string().contains("outcome of length 2"), "{err}");
 }
 
 #[test]
 fn builder_rejects_bad_settings() {
-    let arm = || PlanarArm::paper(3).unwrap();
     let ws = || Prototypes::new(2, 0.1).unwrap();
-    let ok = || {
-        SkillBabbler::builder(arm(), ElmParams::default(), ws())
-            .initial_action(arm().home_posture())
-            .sigma_task(0.075)
-            .noise(GaussianNoise::isotropic(0.1).unwrap())
-    };
-    assert!(ok().build().is_ok());
-    let msg = |r: skill_babbling::Result<_>| {
-        r.err()
-            .map(|e: skill_babbling::Error| e.to_string())
-            .unwrap_or_default()
-    };
-    assert!(msg(ok().rollouts(0).build()).contains("rollouts"));
-    assert!(msg(ok().sigma_task(0.0).build()).contains("sigma_task"));
-    assert!(msg(ok().sigma_task(f64::NAN).build()).contains("sigma_task"));
-    assert!(msg(ok().initial_action(vec![0.0; 2]).build()).contains("initial action"));
+    let params = || BabblingParams::new(10, 0.075).check().unwrap();
+    let elm = || ElmParams::default().check().unwrap();
+    let noise = || GaussianNoise::isotropic(0.1).unwrap();
+    let ok = || SkillBabbler::builder(params(), elm(), ws(), noise());
+    assert!(ok().start_on(&arm(3), arm(3).home_posture()).is_ok());
+    fn msg<T>(r: skill_babbling::Result<T>) -> String {
+        r.err().map(|e| e.to_string()).unwrap_or_default()
+    }
+    assert!(msg(BabblingParams::new(0, 0.075).check()).contains("rollouts"));
+    assert!(msg(BabblingParams::new(usize::MAX, 0.075).check()).contains("rollouts"));
+    assert!(msg(BabblingParams::new(10, 0.0).check()).contains("sigma_task"));
+    assert!(msg(BabblingParams::new(10, f64::NAN).check()).contains("sigma_task"));
+    assert!(msg(ok().start_on(&arm(3), vec![0.0; 2])).contains("initial action"));
+    assert!(msg(ok().start_on(&arm(3), vec![f64::INFINITY, 0.0, 0.0])).contains("initial action"));
+    let diag = GaussianNoise::diagonal(vec![0.1; 2]).unwrap();
     assert!(
-        msg(ok().initial_action(vec![f64::INFINITY, 0.0, 0.0]).build()).contains("initial action")
-    );
-    assert!(
-        msg(ok()
-            .noise(GaussianNoise::diagonal(vec![0.1; 2]).unwrap())
-            .build())
+        msg(SkillBabbler::builder(params(), elm(), ws(), diag)
+            .start_on(&arm(3), arm(3).home_posture()))
         .contains("noise")
     );
     let bad_learner = ElmParams {
         forgetting: 2.0,
         ..ElmParams::default()
     };
-    let r = SkillBabbler::builder(arm(), bad_learner, ws())
-        .initial_action(arm().home_posture())
-        .sigma_task(0.075)
-        .noise(GaussianNoise::isotropic(0.1).unwrap())
-        .build();
-    assert!(msg(r).contains("elm.forgetting"));
+    assert!(msg(bad_learner.check()).contains("elm.forgetting"));
     assert!(
         GaussianNoise::isotropic(-0.1)
             .unwrap_err()
@@ -275,14 +289,103 @@ fn builder_rejects_bad_settings() {
             .to_string()
             .contains("gamma")
     );
-    let three_d = SkillBabbler::builder(
-        arm(),
-        ElmParams::default(),
-        Prototypes::new(3, 0.1).unwrap(),
-    )
-    .initial_action(arm().home_posture())
-    .sigma_task(0.075)
-    .noise(GaussianNoise::isotropic(0.1).unwrap())
-    .build();
+    let three_d = SkillBabbler::builder(params(), elm(), Prototypes::new(3, 0.1).unwrap(), noise())
+        .start_on(&arm(3), arm(3).home_posture());
     assert!(msg(three_d).contains("workspace"));
+}
+
+/// The planar arm driven by hand, ask → the arm's rollouts → tell, learns exactly what `run`
+/// learns.
+#[test]
+fn ask_tell_by_hand_equals_run() {
+    let plant = arm(10);
+    let mut by_run = arm_babbler(10, 4, false);
+    by_run
+        .run(&plant, &StopRule::after(60), &mut Observers::new())
+        .unwrap();
+    let mut by_hand = arm_babbler(10, 4, false);
+    for _ in 0..60 {
+        let p = by_hand.ask();
+        assert_eq!((p.targets.rows(), p.targets.cols()), (10, 2));
+        assert_eq!((p.actions.rows(), p.actions.cols()), (10, 10));
+        let rollouts: Vec<Rollout> = p.actions.iter().map(|y| plant.rollout(y)).collect();
+        by_hand.tell(rollouts).unwrap();
+    }
+    assert_eq!(by_hand.episode(), 60);
+    assert_eq!(by_hand.state().rng, by_run.state().rng);
+    assert_eq!(
+        serde_json::to_string(by_hand.model()).unwrap(),
+        serde_json::to_string(by_run.model()).unwrap()
+    );
+    assert_eq!(by_hand.workspace(), by_run.workspace());
+}
+
+/// `tell` with the wrong number or shape of outcomes is an error that changes nothing: the
+/// episode can still be told correctly afterwards and gives the same run.
+#[test]
+fn tell_with_a_wrong_shape_fails_and_changes_nothing() {
+    let plant = arm(10);
+    let mut reference = arm_babbler(10, 2, false);
+    let expected = record(&reference.step(&plant).unwrap());
+    let mut b = arm_babbler(10, 2, false);
+    assert!(b.tell(vec![]).is_err(), "tell without ask");
+    let p = b.ask();
+    let good: Vec<Rollout> = p.actions.iter().map(|y| plant.rollout(y)).collect();
+    let before = serde_json::to_string(&b.state()).unwrap();
+    let short = good[..9].to_vec();
+    assert!(
+        b.tell(short)
+            .unwrap_err()
+            .to_string()
+            .contains("rollouts told")
+    );
+    let mut wide = good.clone();
+    wide[3].outcome.push(0.0);
+    assert!(b.tell(wide).unwrap_err().to_string().contains("rollout 3"));
+    let outcomes = skill_babbling::core::Rows::zeros(10, 3);
+    assert!(b.tell_outcomes(&outcomes, None).is_err());
+    let flat = skill_babbling::core::Rows::zeros(10, 2);
+    assert!(b.tell_outcomes(&flat, Some(&[true; 4])).is_err());
+    assert_eq!(serde_json::to_string(&b.state()).unwrap(), before);
+    assert_eq!(b.ask(), p, "asking again returns the pending proposal");
+    let mut report = b.tell(good).unwrap();
+    report.plant_elapsed = None;
+    assert_eq!(record(&report), expected);
+}
+
+/// A checkpoint taken between `ask` and `tell` resumes to the same run.
+#[test]
+fn checkpoint_between_ask_and_tell_resumes_exactly() {
+    let plant = arm(10);
+    let mut whole = arm_babbler(10, 8, false);
+    let whole: Vec<String> = (0..20)
+        .map(|_| record(&whole.step(&plant).unwrap()))
+        .collect();
+    let mut first = arm_babbler(10, 8, false);
+    let mut parts: Vec<String> = (0..7)
+        .map(|_| record(&first.step(&plant).unwrap()))
+        .collect();
+    let asked = first.ask();
+    let saved = serde_json::to_string(&first.state()).unwrap();
+    drop(first);
+    let mut second = arm_babbler(10, 8, false);
+    second
+        .restore(serde_json::from_str(&saved).unwrap())
+        .unwrap();
+    assert_eq!(second.pending(), Some(&asked));
+    parts.extend((7..20).map(|_| record(&second.step(&plant).unwrap())));
+    assert_eq!(whole, parts);
+}
+
+/// The types a binding shares across threads.
+#[test]
+fn binding_types_are_send_and_sync() {
+    fn send_sync<T: Send + Sync>() {}
+    send_sync::<skill_babbling::learners::Babbler>();
+    send_sync::<skill_babbling::learners::AnyModel>();
+    send_sync::<skill_babbling::experiments::Experiment>();
+    send_sync::<skill_babbling::experiments::Skill>();
+    send_sync::<skill_babbling::core::Proposal>();
+    send_sync::<skill_babbling::evaluation::Evaluator>();
+    send_sync::<Arc<dyn Plant>>();
 }

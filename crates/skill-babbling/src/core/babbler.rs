@@ -1,36 +1,100 @@
-//! Algorithm 1 of the paper: [`SkillBabbler`] runs one exploration episode at a time.
+//! Algorithm 1 of the paper: [`SkillBabbler`] runs one exploration episode at a time, split
+//! into [`SkillBabbler::ask`] (lines 4-7: seed, targets, actions) and [`SkillBabbler::tell`]
+//! (lines 8-16: weighting, learning, workspace model), so that a robot or a simulator that owns
+//! its control loop can execute the actions itself. [`SkillBabbler::run`] is the loop
+//! ask → plant → tell.
 
 use super::BabbleRng;
 use super::criteria::{Criterion, Efficiency, EpisodeView};
 use super::exploration::ExplorationNoise;
 use super::model::{InverseModel, Learner, Samples};
-use super::plant::{Plant, Rollout};
+use super::observer::{Control, Observers};
+use super::params::{Check, Valid};
+use super::plant::{ActionBounds, Plant, Rollout};
+use super::rows::Rows;
 use super::workspace::{InverseAge, SeedSelection, WorkspaceModel};
 use crate::error::{Error, Result, check};
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::time::{Duration, Instant};
 
 /// Settings of the exploration loop itself (the components bring their own).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BabblingParams {
-    /// R: rollouts per episode (≥ 1).
+    /// R: rollouts per episode (≥ 1; the paper uses 10 for the arms).
     pub rollouts: usize,
-    /// σ_tsk: standard deviation of the targets around the seed (> 0; the paper uses 0.75 γ).
+    /// σ_tsk: standard deviation of the targets around the seed, task-space units (> 0; the
+    /// paper uses 0.75 γ, Sect. 4).
     pub sigma_task: f64,
     /// Run the R rollouts of an episode on rayon's thread pool. Results never depend on it;
     /// it pays off only for plants whose rollout costs more than a few microseconds.
     pub parallel: bool,
 }
 
+/// The largest number of rollouts per episode the loop accepts.
+pub const MAX_ROLLOUTS: usize = 100_000;
+
 impl BabblingParams {
-    /// Checks every setting against its allowed range.
-    pub fn check(&self) -> Result<()> {
-        check::at_least("rollouts", self.rollouts, 1)?;
+    /// R rollouts per episode, targets spread by σ_tsk around the seed, rollouts in sequence.
+    pub fn new(rollouts: usize, sigma_task: f64) -> Self {
+        BabblingParams {
+            rollouts,
+            sigma_task,
+            parallel: false,
+        }
+    }
+
+    /// The same settings with rollouts run in parallel (or not).
+    pub fn parallel(self, parallel: bool) -> Self {
+        BabblingParams { parallel, ..self }
+    }
+}
+
+impl Check for BabblingParams {
+    fn check_ref(&self) -> Result<()> {
+        if !(1..=MAX_ROLLOUTS).contains(&self.rollouts) {
+            return Err(Error::setting(
+                "rollouts",
+                self.rollouts,
+                format!("an integer in [1, {MAX_ROLLOUTS}]"),
+            ));
+        }
         check::positive("sigma_task", self.sigma_task)?;
         Ok(())
+    }
+}
+
+/// The exploration of one episode, returned by [`SkillBabbler::ask`]: execute its actions and
+/// pass the results to [`SkillBabbler::tell`]. Two proposals are equal when everything but
+/// their timing is.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Proposal {
+    /// The number this episode will have (1 for the first).
+    pub episode: u64,
+    /// Index of the seed prototype.
+    pub seed_index: usize,
+    /// The seed prototype `x_seed` (length M).
+    pub seed: Vec<f64>,
+    /// `y_seed = g(x_seed)` with the model before this episode (length N).
+    pub seed_action: Vec<f64>,
+    /// The drawn targets `x*_i`, R × M.
+    pub targets: Rows,
+    /// The actions to execute `y_i = g(x*_i) + noise`, clipped to the bounds, R × N.
+    pub actions: Rows,
+    /// Time `ask` took; not saved, so a resumed proposal counts from zero.
+    #[serde(skip)]
+    pub elapsed: Duration,
+}
+
+impl PartialEq for Proposal {
+    fn eq(&self, other: &Self) -> bool {
+        self.episode == other.episode
+            && self.seed_index == other.seed_index
+            && self.seed == other.seed
+            && self.seed_action == other.seed_action
+            && self.targets == other.targets
+            && self.actions == other.actions
     }
 }
 
@@ -41,48 +105,40 @@ pub struct EpisodeReport {
     pub episode: u64,
     /// Index of the seed prototype.
     pub seed_index: usize,
-    /// The seed prototype `x_seed`.
+    /// The seed prototype `x_seed` (length M).
     pub seed: Vec<f64>,
-    /// The drawn targets `x*_i`.
-    pub targets: Vec<Vec<f64>>,
-    /// The executed (clipped) actions `y_i`.
-    pub actions: Vec<Vec<f64>>,
+    /// The drawn targets `x*_i`, R × M.
+    pub targets: Rows,
+    /// The executed (clipped) actions `y_i`, R × N.
+    pub actions: Rows,
     /// What each action produced.
     pub rollouts: Vec<Rollout>,
-    /// Combined weight (5) of each rollout.
+    /// Combined weight (5) of each rollout (length R).
     pub weights: Vec<f64>,
     /// Indices of the rollouts whose outcome became a new prototype.
     pub added: Vec<usize>,
     /// Prototypes in the workspace model after this episode.
     pub prototypes: usize,
-    /// Rollouts with a non-finite outcome (weight 0).
+    /// Rollouts with a non-finite outcome or action (weight 0).
     pub invalid: usize,
     /// Rollouts learned (weight > 0).
     pub learned: usize,
-    /// Time the algorithm spent on this episode (observers excluded).
+    /// Time the algorithm spent on this episode: `ask` and `tell`, without the plant.
     pub elapsed: Duration,
+    /// Time the plant took for the episode's rollouts, where the babbler called it
+    /// ([`SkillBabbler::step`] and [`SkillBabbler::run`]); `None` after a hand-driven `tell`.
+    pub plant_elapsed: Option<Duration>,
 }
 
-/// Returned by an observer: go on, or stop the run after this episode.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Control {
-    /// Keep babbling.
-    Continue,
-    /// Stop after this episode.
-    Stop,
-}
-
-/// Watches a run: progress display, logging, checkpoints, evaluation.
-///
-/// `B` is the babbler type, so that an observer can query the model, the workspace and the
-/// plant; it gets no access to the run's random stream.
-pub trait Observer<B: ?Sized> {
-    /// Called once before the first episode of [`SkillBabbler::run`].
-    fn start(&mut self, _babbler: &B) -> Result<()> {
-        Ok(())
+impl EpisodeReport {
+    /// The outcomes of the rollouts, R × M.
+    pub fn outcomes(&self) -> Rows {
+        let mut out = Rows::with_cols(self.targets.cols());
+        for r in &self.rollouts {
+            out.push(&r.outcome);
+        }
+        out
     }
-    /// Called after every episode.
-    fn observe(&mut self, babbler: &B, report: &EpisodeReport) -> Result<Control>;
 }
 
 /// When a run ends (Algorithm 1, line 17), besides an observer's stop.
@@ -116,8 +172,8 @@ pub enum StopReason {
     Observer,
 }
 
-/// The babbler's state, enough to resume a run exactly (the plant and settings are rebuilt by
-/// the caller).
+/// The babbler's state, enough to resume a run exactly (the components and settings are
+/// rebuilt by the caller), including an episode that was asked but not yet told.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct BabblerState<G, W> {
     /// Episodes run.
@@ -130,107 +186,80 @@ pub struct BabblerState<G, W> {
     pub model: G,
     /// The workspace model.
     pub workspace: W,
+    /// The proposal of an episode asked but not told.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pending: Option<Proposal>,
 }
 
-/// Runs skill babbling (Algorithm 1) on a plant, one episode per [`SkillBabbler::step`].
+/// Runs skill babbling (Algorithm 1): the inverse model `G` and the workspace model `W`.
 ///
 /// Created by [`SkillBabbler::builder`]. Everything random draws from one generator seeded by
-/// the builder's seed, in a fixed order, so a seed gives the same run on any number of threads.
-pub struct SkillBabbler<P, G, W, S = InverseAge> {
-    plant: P,
+/// the builder's seed, in a fixed order, so a seed gives the same run on any number of
+/// threads, whether driven by [`SkillBabbler::run`] or by hand through ask and tell. The
+/// babbler does not hold the plant: [`SkillBabbler::run`] and [`SkillBabbler::step`] take it.
+pub struct SkillBabbler<G, W> {
     model: G,
     workspace: W,
-    selection: S,
+    selection: Box<dyn SeedSelection>,
     noise: Box<dyn ExplorationNoise>,
     criteria: Vec<Box<dyn Criterion>>,
-    params: BabblingParams,
+    params: Valid<BabblingParams>,
+    bounds: Option<ActionBounds>,
     rng: BabbleRng,
     episode: u64,
     since_growth: u64,
     x_ini: Vec<f64>,
     y_ini: Vec<f64>,
     samples: Samples,
+    pending: Option<Proposal>,
 }
 
 /// Assembles a [`SkillBabbler`] from its components; see [`SkillBabbler::builder`].
-pub struct SkillBabblerBuilder<P, L, W, S = InverseAge> {
-    plant: P,
+pub struct SkillBabblerBuilder<L, W> {
     learner: L,
     workspace: W,
-    selection: S,
-    initial_action: Option<Vec<f64>>,
-    noise: Option<Box<dyn ExplorationNoise>>,
+    selection: Box<dyn SeedSelection>,
+    noise: Box<dyn ExplorationNoise>,
     criteria: Vec<Box<dyn Criterion>>,
-    params: BabblingParams,
+    params: Valid<BabblingParams>,
+    bounds: Option<ActionBounds>,
     seed: u64,
 }
 
-impl<P: Plant, G: InverseModel, W: WorkspaceModel> SkillBabbler<P, G, W, InverseAge> {
-    /// Starts assembling a babbler for `plant`, learning with `learner`, recording the explored
-    /// workspace in the (empty) `workspace` model.
+impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
+    /// Starts assembling a babbler with checked loop settings, a learner that creates the
+    /// inverse model, the (empty) workspace model and the exploration noise in action space.
+    /// Finish with [`SkillBabblerBuilder::start_on`] (a plant executes the demonstration) or
+    /// [`SkillBabblerBuilder::start`] (its outcome is given).
     pub fn builder<L: Learner<Model = G>>(
-        plant: P,
+        params: Valid<BabblingParams>,
         learner: L,
         workspace: W,
-    ) -> SkillBabblerBuilder<P, L, W, InverseAge> {
+        noise: impl ExplorationNoise + 'static,
+    ) -> SkillBabblerBuilder<L, W> {
         SkillBabblerBuilder {
-            plant,
             learner,
             workspace,
-            selection: InverseAge,
-            initial_action: None,
-            noise: None,
+            selection: Box::new(InverseAge),
+            noise: Box::new(noise),
             criteria: Vec::new(),
-            params: BabblingParams {
-                rollouts: 10,
-                sigma_task: f64::NAN,
-                parallel: false,
-            },
+            params,
+            bounds: None,
             seed: 0,
         }
     }
 }
 
-impl<P: Plant, L: Learner, W: WorkspaceModel, S: SeedSelection> SkillBabblerBuilder<P, L, W, S> {
-    /// The demonstration `y_ini` (required).
-    pub fn initial_action(mut self, y_ini: Vec<f64>) -> Self {
-        self.initial_action = Some(y_ini);
-        self
-    }
-
-    /// R, rollouts per episode (default 10).
-    pub fn rollouts(mut self, r: usize) -> Self {
-        self.params.rollouts = r;
-        self
-    }
-
-    /// σ_tsk, spread of targets around the seed (required; the paper uses 0.75 γ).
-    pub fn sigma_task(mut self, sigma: f64) -> Self {
-        self.params.sigma_task = sigma;
-        self
-    }
-
-    /// All loop settings at once.
-    pub fn params(mut self, params: BabblingParams) -> Self {
-        self.params = params;
-        self
-    }
-
-    /// Exploration noise in action space (required).
-    pub fn noise(mut self, noise: impl ExplorationNoise + 'static) -> Self {
-        self.noise = Some(Box::new(noise));
-        self
-    }
-
+impl<L: Learner, W: WorkspaceModel> SkillBabblerBuilder<L, W> {
     /// Adds a weighting criterion, multiplied with the efficiency criterion (5).
     pub fn criterion(mut self, criterion: impl Criterion + 'static) -> Self {
         self.criteria.push(Box::new(criterion));
         self
     }
 
-    /// Runs the R rollouts of an episode in parallel (default: sequentially).
-    pub fn parallel(mut self, parallel: bool) -> Self {
-        self.params.parallel = parallel;
+    /// Adds several weighting criteria, in order.
+    pub fn criteria(mut self, criteria: impl IntoIterator<Item = Box<dyn Criterion>>) -> Self {
+        self.criteria.extend(criteria);
         self
     }
 
@@ -241,57 +270,69 @@ impl<P: Plant, L: Learner, W: WorkspaceModel, S: SeedSelection> SkillBabblerBuil
     }
 
     /// Replaces the seed-selection rule (default: inverse age (7)).
-    pub fn seed_selection<S2: SeedSelection>(
-        self,
-        selection: S2,
-    ) -> SkillBabblerBuilder<P, L, W, S2> {
-        SkillBabblerBuilder {
-            plant: self.plant,
-            learner: self.learner,
-            workspace: self.workspace,
-            selection,
-            initial_action: self.initial_action,
-            noise: self.noise,
-            criteria: self.criteria,
-            params: self.params,
-            seed: self.seed,
-        }
+    pub fn seed_selection(mut self, selection: impl SeedSelection + 'static) -> Self {
+        self.selection = Box::new(selection);
+        self
     }
 
-    /// Checks every setting, executes the demonstration and initialises both models on it
-    /// (Algorithm 1, lines 1-2).
-    pub fn build(self) -> Result<SkillBabbler<P, L::Model, W, S>> {
-        self.params.check()?;
-        let (n, m) = (self.plant.action_dim(), self.plant.outcome_dim());
+    /// Box constraints that every proposed action is clipped to (default: the plant's in
+    /// [`SkillBabblerBuilder::start_on`], none in [`SkillBabblerBuilder::start`]).
+    pub fn bounds(mut self, bounds: ActionBounds) -> Self {
+        self.bounds = Some(bounds);
+        self
+    }
+
+    /// Executes the demonstration `y_ini` (length N) on `plant`, clipped to its bounds, and
+    /// starts the babbler on it (Algorithm 1, lines 1-2).
+    pub fn start_on<P: Plant + ?Sized>(
+        mut self,
+        plant: &P,
+        mut y_ini: Vec<f64>,
+    ) -> Result<SkillBabbler<L::Model, W>> {
+        let (n, m) = (plant.action_dim(), plant.outcome_dim());
         check::at_least("action dimension", n, 1)?;
         check::at_least("outcome dimension", m, 1)?;
-        let noise = self.noise.ok_or_else(|| {
-            Error::setting("noise", "none", "set with SkillBabblerBuilder::noise")
-        })?;
-        if let Some(d) = noise.dim().filter(|&d| d != n) {
-            return Err(Error::dimension("exploration noise", n, d));
-        }
-        let mut y_ini = self.initial_action.ok_or_else(|| {
-            Error::setting(
-                "initial_action",
-                "none",
-                "set with SkillBabblerBuilder::initial_action",
-            )
-        })?;
         if y_ini.len() != n {
             return Err(Error::dimension("initial action", n, y_ini.len()));
         }
         check::finite("initial action", &y_ini)?;
-        if let Some(b) = self.plant.action_bounds() {
+        if self.bounds.is_none() {
+            self.bounds = plant.action_bounds().cloned();
+        }
+        if let Some(b) = &self.bounds {
             b.clip(&mut y_ini);
         }
-        let x_ini = self.plant.rollout(&y_ini).outcome;
+        let x_ini = plant
+            .rollout_batch(&y_ini, false)?
+            .into_iter()
+            .next()
+            .map(|r| r.outcome)
+            .unwrap_or_default();
         if x_ini.len() != m {
             return Err(Error::OutcomeDimension {
                 rollout: 0,
                 expected: m,
                 got: x_ini.len(),
             });
+        }
+        self.start(y_ini, x_ini)
+    }
+
+    /// Starts the babbler on the demonstration `y_ini` (length N) and its observed outcome
+    /// `x_ini` (length M): initialises both models on it (Algorithm 1, lines 1-2).
+    pub fn start(self, mut y_ini: Vec<f64>, x_ini: Vec<f64>) -> Result<SkillBabbler<L::Model, W>> {
+        let (n, m) = (y_ini.len(), x_ini.len());
+        check::at_least("initial action dimension", n, 1)?;
+        check::at_least("initial outcome dimension", m, 1)?;
+        if let Some(d) = self.noise.dim().filter(|&d| d != n) {
+            return Err(Error::dimension("exploration noise", n, d));
+        }
+        check::finite("initial action", &y_ini)?;
+        if let Some(b) = &self.bounds {
+            if b.dim() != n {
+                return Err(Error::dimension("action bounds", n, b.dim()));
+            }
+            b.clip(&mut y_ini);
         }
         if x_ini.iter().any(|v| !v.is_finite()) {
             return Err(Error::InvalidStart(x_ini));
@@ -317,68 +358,103 @@ impl<P: Plant, L: Learner, W: WorkspaceModel, S: SeedSelection> SkillBabblerBuil
         let mut criteria: Vec<Box<dyn Criterion>> = vec![Box::new(Efficiency)];
         criteria.extend(self.criteria);
         Ok(SkillBabbler {
-            plant: self.plant,
             model,
             workspace,
             selection: self.selection,
-            noise,
+            noise: self.noise,
             criteria,
             params: self.params,
+            bounds: self.bounds,
             rng,
             episode: 0,
             since_growth: 0,
             x_ini,
             y_ini,
             samples: Samples::new(m, n),
+            pending: None,
         })
     }
 }
 
-impl<P: Plant, G: InverseModel, W: WorkspaceModel, S: SeedSelection> SkillBabbler<P, G, W, S> {
-    /// Runs one episode: exploration (lines 4-9) and adaptation (lines 10-16).
-    pub fn step(&mut self) -> Result<EpisodeReport> {
-        let start = Instant::now();
-        let (m, n, r) = (
-            self.plant.outcome_dim(),
-            self.plant.action_dim(),
-            self.params.rollouts,
-        );
+impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
+    /// Dimension N of actions.
+    pub fn action_dim(&self) -> usize {
+        self.y_ini.len()
+    }
 
+    /// Dimension M of outcomes (task space).
+    pub fn outcome_dim(&self) -> usize {
+        self.x_ini.len()
+    }
+
+    /// Explores (Algorithm 1, lines 4-7): picks the seed prototype, draws R targets around it
+    /// and proposes the actions to execute for them.
+    ///
+    /// The proposal stays pending until [`SkillBabbler::tell`]; asking again before that
+    /// returns the same proposal, and a checkpoint taken in between keeps it.
+    pub fn ask(&mut self) -> Proposal {
+        if let Some(p) = &self.pending {
+            return p.clone();
+        }
+        let start = Instant::now();
+        let (m, n, r) = (self.outcome_dim(), self.action_dim(), self.params.rollouts);
         let seed_index = self.selection.select(&self.workspace, &mut self.rng);
         self.workspace.visit(seed_index);
         let seed = self.workspace.prototype(seed_index).to_vec();
         let seed_action = self.model.predict(&seed);
 
-        let targets: Vec<Vec<f64>> = (0..r)
-            .map(|_| {
-                seed.iter()
-                    .map(|&c| {
-                        let z: f64 = StandardNormal.sample(&mut self.rng);
-                        c + self.params.sigma_task * z
-                    })
-                    .collect()
-            })
-            .collect();
-        let bounds = self.plant.action_bounds();
-        let actions: Vec<Vec<f64>> = targets
-            .iter()
-            .map(|t| {
-                let mut y = vec![0.0; n];
-                self.model.predict_into(t, &mut y);
-                self.noise.perturb(&mut y, &mut self.rng);
-                if let Some(b) = bounds {
-                    b.clip(&mut y);
-                }
-                y
-            })
-            .collect();
-
-        let plant = &self.plant;
-        let rollouts: Vec<Rollout> = if self.params.parallel {
-            actions.par_iter().map(|y| plant.rollout(y)).collect()
-        } else {
-            actions.iter().map(|y| plant.rollout(y)).collect()
+        let mut targets = Rows::zeros(r, m);
+        for i in 0..r {
+            for (t, &c) in targets.row_mut(i).iter_mut().zip(&seed) {
+                let z: f64 = StandardNormal.sample(&mut self.rng);
+                *t = c + self.params.sigma_task * z;
+            }
+        }
+        let mut actions = Rows::zeros(r, n);
+        for i in 0..r {
+            let y = actions.row_mut(i);
+            self.model.predict_into(targets.row(i), y);
+            self.noise.perturb(y, &mut self.rng);
+            if let Some(b) = &self.bounds {
+                b.clip(y);
+            }
+        }
+        let proposal = Proposal {
+            episode: self.episode + 1,
+            seed_index,
+            seed,
+            seed_action,
+            targets,
+            actions,
+            elapsed: start.elapsed(),
         };
+        self.pending = Some(proposal.clone());
+        proposal
+    }
+
+    /// The proposal asked but not yet told, if any.
+    pub fn pending(&self) -> Option<&Proposal> {
+        self.pending.as_ref()
+    }
+
+    /// Adapts (Algorithm 1, lines 8-16) to what the pending proposal's actions produced: weighs
+    /// the rollouts, learns them and updates the workspace model.
+    ///
+    /// `rollouts` holds one rollout per proposed action, in order. Without a pending proposal,
+    /// or with the wrong number of rollouts or an outcome of the wrong length, it is an error
+    /// that changes nothing.
+    pub fn tell(&mut self, rollouts: Vec<Rollout>) -> Result<EpisodeReport> {
+        let start = Instant::now();
+        let m = self.outcome_dim();
+        let Some(p) = &self.pending else {
+            return Err(Error::IncompatibleState(
+                "tell without a pending ask: call ask() first".into(),
+            ));
+        };
+        let r = p.actions.rows();
+        if rollouts.len() != r {
+            return Err(Error::dimension("rollouts told", r, rollouts.len()));
+        }
         if let Some((i, ro)) = rollouts
             .iter()
             .enumerate()
@@ -390,18 +466,18 @@ impl<P: Plant, G: InverseModel, W: WorkspaceModel, S: SeedSelection> SkillBabble
                 got: ro.outcome.len(),
             });
         }
+        let p = self.pending.take().expect("checked above");
         // A non-finite action (a diverged model) or outcome (a failed execution) is never learned.
         let valid: Vec<bool> = rollouts
             .iter()
-            .zip(&actions)
+            .zip(p.actions.iter())
             .map(|(ro, y)| ro.outcome.iter().chain(y).all(|v| v.is_finite()))
             .collect();
-
         let weights = self.weigh(&EpisodeView {
-            seed_outcome: &seed,
-            seed_action: &seed_action,
-            targets: &targets,
-            actions: &actions,
+            seed_outcome: &p.seed,
+            seed_action: &p.seed_action,
+            targets: &p.targets,
+            actions: &p.actions,
             rollouts: &rollouts,
             valid: &valid,
         });
@@ -409,7 +485,7 @@ impl<P: Plant, G: InverseModel, W: WorkspaceModel, S: SeedSelection> SkillBabble
         self.samples.clear();
         for i in (0..r).filter(|&i| weights[i] > 0.0) {
             self.samples
-                .push(&rollouts[i].outcome, &actions[i], weights[i]);
+                .push(&rollouts[i].outcome, p.actions.row(i), weights[i]);
         }
         if !self.samples.is_empty() {
             self.model.learn(&self.samples);
@@ -426,18 +502,51 @@ impl<P: Plant, G: InverseModel, W: WorkspaceModel, S: SeedSelection> SkillBabble
         };
         Ok(EpisodeReport {
             episode: self.episode,
-            seed_index,
-            seed,
-            targets,
-            actions,
+            seed_index: p.seed_index,
+            seed: p.seed,
+            targets: p.targets,
+            actions: p.actions,
             rollouts,
             learned: self.samples.len(),
             weights,
             added,
             prototypes: self.workspace.len(),
             invalid: valid.iter().filter(|v| !**v).count(),
-            elapsed: start.elapsed(),
+            elapsed: p.elapsed + start.elapsed(),
+            plant_elapsed: None,
         })
+    }
+
+    /// [`SkillBabbler::tell`] with outcomes only: `outcomes` R × M, and optionally whether
+    /// each execution kept the plant's constraints (default: all did).
+    pub fn tell_outcomes(
+        &mut self,
+        outcomes: &Rows,
+        feasible: Option<&[bool]>,
+    ) -> Result<EpisodeReport> {
+        if let Some(f) = feasible.filter(|f| f.len() != outcomes.rows()) {
+            return Err(Error::dimension("feasible flags", outcomes.rows(), f.len()));
+        }
+        let rollouts = outcomes
+            .iter()
+            .enumerate()
+            .map(|(i, x)| Rollout {
+                feasible: feasible.is_none_or(|f| f[i]),
+                ..Rollout::outcome(x.to_vec())
+            })
+            .collect();
+        self.tell(rollouts)
+    }
+
+    /// One whole episode on `plant`: ask, execute all R actions in one batch, tell.
+    pub fn step<P: Plant + ?Sized>(&mut self, plant: &P) -> Result<EpisodeReport> {
+        let proposal = self.ask();
+        let start = Instant::now();
+        let rollouts = plant.rollout_batch(proposal.actions.as_slice(), self.params.parallel)?;
+        let plant_elapsed = start.elapsed();
+        let mut report = self.tell(rollouts)?;
+        report.plant_elapsed = Some(plant_elapsed);
+        Ok(report)
     }
 
     /// The combined weights (5): the product of all criteria, 0 for invalid rollouts.
@@ -463,36 +572,28 @@ impl<P: Plant, G: InverseModel, W: WorkspaceModel, S: SeedSelection> SkillBabble
         weights
     }
 
-    /// Runs episodes until `stop` says so or an observer returns [`Control::Stop`].
-    pub fn run(
+    /// Runs episodes on `plant` until `stop` says so or an observer returns [`Control::Stop`].
+    pub fn run<P: Plant + ?Sized>(
         &mut self,
+        plant: &P,
         stop: &StopRule,
-        observers: &mut [&mut dyn Observer<Self>],
+        observers: &mut Observers<'_, Self>,
     ) -> Result<StopReason> {
-        for obs in observers.iter_mut() {
-            obs.start(self)?;
-        }
-        loop {
+        observers.start(self)?;
+        let reason = loop {
             if stop.max_episodes.is_some_and(|max| self.episode >= max) {
-                return Ok(StopReason::Budget);
+                break StopReason::Budget;
             }
             if stop.patience.is_some_and(|p| self.since_growth >= p) {
-                return Ok(StopReason::Converged);
+                break StopReason::Converged;
             }
-            let report = self.step()?;
-            let mut stop_now = false;
-            for obs in observers.iter_mut() {
-                stop_now |= obs.observe(self, &report)? == Control::Stop;
+            let report = self.step(plant)?;
+            if observers.episode(self, &report)? == Control::Stop {
+                break StopReason::Observer;
             }
-            if stop_now {
-                return Ok(StopReason::Observer);
-            }
-        }
-    }
-
-    /// The plant.
-    pub fn plant(&self) -> &P {
-        &self.plant
+        };
+        observers.finish(self, reason)?;
+        Ok(reason)
     }
 
     /// The inverse model `g` as learned so far.
@@ -510,6 +611,11 @@ impl<P: Plant, G: InverseModel, W: WorkspaceModel, S: SeedSelection> SkillBabble
         &self.params
     }
 
+    /// The box every proposed action is clipped to, if any.
+    pub fn bounds(&self) -> Option<&ActionBounds> {
+        self.bounds.as_ref()
+    }
+
     /// Names of the weighting criteria in use, the efficiency criterion first.
     pub fn criteria(&self) -> Vec<&str> {
         self.criteria.iter().map(|c| c.name()).collect()
@@ -525,14 +631,19 @@ impl<P: Plant, G: InverseModel, W: WorkspaceModel, S: SeedSelection> SkillBabble
         self.since_growth
     }
 
-    /// The demonstration's outcome `x_ini`.
+    /// The demonstration's outcome `x_ini` (length M).
     pub fn initial_outcome(&self) -> &[f64] {
         &self.x_ini
     }
 
-    /// The demonstration `y_ini` (clipped to the plant's bounds).
+    /// The demonstration `y_ini` (length N, clipped to the bounds).
     pub fn initial_action(&self) -> &[f64] {
         &self.y_ini
+    }
+
+    /// `g(x)` for every row of `targets` (K × M), clipped to the bounds: K × N actions.
+    pub fn predict(&self, targets: &Rows) -> Result<Rows> {
+        predict_clipped(&self.model, self.bounds.as_ref(), targets)
     }
 
     /// Everything needed to resume this run later.
@@ -547,14 +658,15 @@ impl<P: Plant, G: InverseModel, W: WorkspaceModel, S: SeedSelection> SkillBabble
             rng: self.rng.clone(),
             model: self.model.clone(),
             workspace: self.workspace.clone(),
+            pending: self.pending.clone(),
         }
     }
 
-    /// Continues from a saved state, which must fit this babbler's plant.
+    /// Continues from a saved state, which must fit this babbler's dimensions.
     pub fn restore(&mut self, state: BabblerState<G, W>) -> Result<()> {
-        state.model.validate()?;
-        state.workspace.validate()?;
-        let (m, n) = (self.plant.outcome_dim(), self.plant.action_dim());
+        state.model.check()?;
+        state.workspace.check()?;
+        let (m, n) = (self.outcome_dim(), self.action_dim());
         if state.model.input_dim() != m
             || state.model.output_dim() != n
             || state.workspace.dim() != m
@@ -565,11 +677,33 @@ impl<P: Plant, G: InverseModel, W: WorkspaceModel, S: SeedSelection> SkillBabble
                 state.model.output_dim()
             )));
         }
+        if state.workspace.is_empty() {
+            return Err(Error::IncompatibleState(
+                "saved workspace model holds no prototype".into(),
+            ));
+        }
+        if let Some(p) = &state.pending {
+            let r = self.params.rollouts;
+            if p.targets.rows() != r
+                || p.targets.cols() != m
+                || p.actions.rows() != r
+                || p.actions.cols() != n
+                || p.seed.len() != m
+                || p.seed_action.len() != n
+                || p.episode != state.episode + 1
+                || p.seed_index >= state.workspace.len()
+            {
+                return Err(Error::IncompatibleState(
+                    "saved pending proposal does not fit the run".into(),
+                ));
+            }
+        }
         self.episode = state.episode;
         self.since_growth = state.since_growth;
         self.rng = state.rng;
         self.model = state.model;
         self.workspace = state.workspace;
+        self.pending = state.pending;
         Ok(())
     }
 
@@ -577,4 +711,29 @@ impl<P: Plant, G: InverseModel, W: WorkspaceModel, S: SeedSelection> SkillBabble
     pub fn into_models(self) -> (G, W) {
         (self.model, self.workspace)
     }
+}
+
+/// `g(x)` for every row of `targets` (K × M), clipped to `bounds`: K × N actions.
+pub fn predict_clipped<G: InverseModel + ?Sized>(
+    model: &G,
+    bounds: Option<&ActionBounds>,
+    targets: &Rows,
+) -> Result<Rows> {
+    if targets.cols() != model.input_dim() {
+        return Err(Error::dimension(
+            "targets (columns)",
+            model.input_dim(),
+            targets.cols(),
+        ));
+    }
+    check::finite("targets", targets.as_slice())?;
+    let mut out = Rows::zeros(targets.rows(), model.output_dim());
+    for (i, x) in targets.iter().enumerate() {
+        let y = out.row_mut(i);
+        model.predict_into(x, y);
+        if let Some(b) = bounds {
+            b.clip(y);
+        }
+    }
+    Ok(out)
 }

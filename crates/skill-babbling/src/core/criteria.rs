@@ -1,6 +1,7 @@
 //! Weighting criteria (Sect. 3.2.1): the efficiency criterion (3)-(4) and the trait for others.
 
 use super::plant::Rollout;
+use super::rows::Rows;
 
 /// What a criterion sees of one episode: the seed, and per rollout its target, executed
 /// action and result.
@@ -10,10 +11,10 @@ pub struct EpisodeView<'a> {
     pub seed_outcome: &'a [f64],
     /// `y_seed = g(x_seed)` with the model as it was before this episode's update.
     pub seed_action: &'a [f64],
-    /// The drawn targets `x*_i`.
-    pub targets: &'a [Vec<f64>],
-    /// The executed (clipped) actions `y_i`.
-    pub actions: &'a [Vec<f64>],
+    /// The drawn targets `x*_i`, R × M.
+    pub targets: &'a Rows,
+    /// The executed (clipped) actions `y_i`, R × N.
+    pub actions: &'a Rows,
     /// What each action produced.
     pub rollouts: &'a [Rollout],
     /// `false` for a rollout whose outcome is not finite; its weight is 0 whatever a criterion says.
@@ -43,7 +44,16 @@ pub trait Criterion: Send + Sync {
     fn weigh(&self, episode: &EpisodeView<'_>, weights: &mut [f64]);
 }
 
-impl Criterion for Box<dyn Criterion> {
+impl<C: Criterion + ?Sized> Criterion for Box<C> {
+    fn name(&self) -> &str {
+        (**self).name()
+    }
+    fn weigh(&self, episode: &EpisodeView<'_>, weights: &mut [f64]) {
+        (**self).weigh(episode, weights)
+    }
+}
+
+impl<C: Criterion + ?Sized> Criterion for std::sync::Arc<C> {
     fn name(&self) -> &str {
         (**self).name()
     }
@@ -75,7 +85,7 @@ impl Criterion for Efficiency {
         let mut max_dy = 0.0_f64;
         for i in 0..ep.len() {
             let dx = distance(&ep.rollouts[i].outcome, ep.seed_outcome);
-            let dy = distance(&ep.actions[i], ep.seed_action);
+            let dy = distance(ep.actions.row(i), ep.seed_action);
             if ep.valid[i] && dx.is_finite() && dy.is_finite() {
                 max_dx = max_dx.max(dx);
                 max_dy = max_dy.max(dy);
@@ -126,7 +136,9 @@ impl Criterion for Direction {
     fn weigh(&self, ep: &EpisodeView<'_>, weights: &mut [f64]) {
         for (i, w) in weights.iter_mut().enumerate() {
             let (mut dot, mut nt, mut nx) = (0.0, 0.0, 0.0);
-            for ((t, x), s) in ep.targets[i]
+            for ((t, x), s) in ep
+                .targets
+                .row(i)
                 .iter()
                 .zip(&ep.rollouts[i].outcome)
                 .zip(ep.seed_outcome)
@@ -147,7 +159,7 @@ impl Criterion for Direction {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum SoftmaxNorm {
-    /// `exp(−α (J_i − min_j J_j))`: the best rollout gets 1; cannot overflow (SPEC 1).
+    /// `exp(−α (J_i − min_j J_j))`: the best rollout gets 1; cannot overflow (docs/design.md §1).
     #[default]
     Max,
     /// `exp(−α J_i) / Σ_j exp(−α J_j)`, as printed in (14): every weight is then about 1/R.
@@ -268,6 +280,7 @@ mod tests {
             vec![100.0, 0.0, 0.0],
         ];
         let targets = vec![vec![0.0; 2]; 4];
+        let (targets, actions) = (rows(&targets), rows(&actions));
         let ep = EpisodeView {
             seed_outcome: &[0.0, 0.0],
             seed_action: &[0.0, 0.0, 0.0],
@@ -290,6 +303,7 @@ mod tests {
         let rollouts = vec![Rollout::outcome(vec![1.0]); 2];
         let actions = vec![vec![1.0], vec![2.0]];
         let targets = vec![vec![1.0]; 2];
+        let (targets, actions) = (rows(&targets), rows(&actions));
         let ep = EpisodeView {
             seed_outcome: &[1.0],
             seed_action: &[0.0],
@@ -303,10 +317,14 @@ mod tests {
         assert_eq!(w, vec![0.0, 0.0]);
     }
 
+    fn rows(v: &[Vec<f64>]) -> Rows {
+        Rows::from_rows(v[0].len(), v).unwrap()
+    }
+
     fn view_of<'a>(
         rollouts: &'a [Rollout],
-        actions: &'a [Vec<f64>],
-        targets: &'a [Vec<f64>],
+        actions: &'a Rows,
+        targets: &'a Rows,
         valid: &'a [bool],
     ) -> EpisodeView<'a> {
         EpisodeView {
@@ -328,6 +346,7 @@ mod tests {
         let actions = vec![vec![0.0]; 4];
         let targets = vec![vec![0.0]; 4];
         let valid = [true, true, true, true];
+        let (actions, targets) = (rows(&actions), rows(&targets));
         let ep = view_of(&rollouts, &actions, &targets, &valid);
         let cost = |r: &Rollout| r.outcome[0];
         let mut w = vec![0.0; 4];
@@ -350,7 +369,8 @@ mod tests {
             .iter()
             .map(|&c| Rollout::outcome(vec![c]))
             .collect();
-        let ep = view_of(&big, &actions[..2], &targets[..2], &valid[..2]);
+        let (a2, t2) = (rows(&vec![vec![0.0]; 2]), rows(&vec![vec![0.0]; 2]));
+        let ep = view_of(&big, &a2, &t2, &valid[..2]);
         let mut w = vec![0.0; 2];
         Softmax::new("c", 100.0, SoftmaxNorm::Max, cost)
             .unwrap()
@@ -370,8 +390,10 @@ mod tests {
         let targets = vec![vec![0.0]; 3];
         let valid = [true; 3];
         let mut w = vec![9.0; 3];
-        InRegion::new("r", |x: &[f64]| x[0].abs() <= 0.3)
-            .weigh(&view_of(&rollouts, &actions, &targets, &valid), &mut w);
+        InRegion::new("r", |x: &[f64]| x[0].abs() <= 0.3).weigh(
+            &view_of(&rollouts, &rows(&actions), &rows(&targets), &valid),
+            &mut w,
+        );
         assert_eq!(w, vec![1.0, 0.0, 1.0]);
     }
 
@@ -385,6 +407,7 @@ mod tests {
         let targets = vec![vec![1.0, 0.0]; 4];
         let actions = vec![vec![0.0]; 4];
         let valid = [true; 4];
+        let (actions, targets) = (rows(&actions), rows(&targets));
         let mut view = view_of(&rollouts, &actions, &targets, &valid);
         let seed = [0.0, 0.0];
         view.seed_outcome = &seed;
@@ -400,6 +423,7 @@ mod tests {
         let actions = vec![vec![0.0]; 3];
         let valid = [true; 3];
         let mut w = vec![9.0; 3];
+        let actions = rows(&actions);
         Feasible.weigh(&view_of(&rollouts, &actions, &actions, &valid), &mut w);
         assert_eq!(w, vec![1.0, 0.0, 1.0]);
     }

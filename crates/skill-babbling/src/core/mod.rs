@@ -1,26 +1,34 @@
 //! Algorithm 1 and the traits of its components; this module knows no task.
 //!
-//! A run is assembled from a [`Plant`] (the forward model), a [`Learner`] that creates the
-//! [`InverseModel`], a [`WorkspaceModel`] with its [`SeedSelection`], [`ExplorationNoise`] and
-//! any number of extra [`Criterion`]s, and driven by [`SkillBabbler`].
+//! A run is assembled from a [`Learner`] that creates the [`InverseModel`], a
+//! [`WorkspaceModel`] with its [`SeedSelection`], [`ExplorationNoise`] and any number of extra
+//! [`Criterion`]s, with [`Valid`] [`BabblingParams`], and driven by [`SkillBabbler`]: by hand
+//! through [`SkillBabbler::ask`] and [`SkillBabbler::tell`], or on a [`Plant`] (the forward
+//! model) with [`Observers`].
 
 mod babbler;
 mod criteria;
 mod exploration;
 mod model;
+mod observer;
+mod params;
 mod plant;
+mod rows;
 mod workspace;
 
 pub use babbler::{
-    BabblerState, BabblingParams, Control, EpisodeReport, Observer, SkillBabbler,
-    SkillBabblerBuilder, StopReason, StopRule,
+    BabblerState, BabblingParams, EpisodeReport, MAX_ROLLOUTS, Proposal, SkillBabbler,
+    SkillBabblerBuilder, StopReason, StopRule, predict_clipped,
 };
 pub use criteria::{
     Criterion, Direction, Efficiency, EpisodeView, Feasible, InRegion, Softmax, SoftmaxNorm,
 };
 pub use exploration::{ExplorationNoise, GaussianNoise};
 pub use model::{InverseModel, Learner, Samples};
+pub use observer::{Control, Frequency, Observer, Observers};
+pub use params::{Check, Valid};
 pub use plant::{ActionBounds, Plant, Rollout, Trajectory};
+pub use rows::Rows;
 pub use workspace::{InverseAge, Prototypes, SeedSelection, WorkspaceModel};
 
 /// The run's random generator: ChaCha8 gives the same stream on every platform.

@@ -97,7 +97,7 @@ pub trait InverseModel: Send + Sync {
 
     /// Checks that the model's parts fit together (e.g. after loading it from a file), so that a
     /// corrupted model is an error rather than a panic.
-    fn validate(&self) -> Result<()> {
+    fn check(&self) -> Result<()> {
         Ok(())
     }
 

@@ -1,6 +1,8 @@
 //! The plant: the forward model `x = f(y)` that skill babbling explores.
 
 use crate::error::{Error, Result, check};
+use rayon::prelude::*;
+use std::sync::Arc;
 
 /// A trajectory produced by a rollout, one row of `dim` values per time step.
 #[derive(Clone, Debug, PartialEq)]
@@ -142,10 +144,11 @@ impl ActionBounds {
 
 /// The forward model: executes an action and reports the outcome.
 ///
-/// Rollouts of one episode are independent and may run on several threads, hence `Sync`.
-/// A plant signals a failed execution with a non-finite outcome: that rollout then gets
-/// weight 0 and is never learned.
-pub trait Plant: Sync {
+/// Rollouts of one episode are independent and may run on several threads, hence `Sync`; a
+/// babbler or an experiment may hold the plant across threads, hence `Send`. A plant signals a
+/// failed execution with a non-finite outcome: that rollout then gets weight 0 and is never
+/// learned.
+pub trait Plant: Send + Sync {
     /// Dimension `N` of actions `y`.
     fn action_dim(&self) -> usize;
     /// Dimension `M` of outcomes `x`.
@@ -154,21 +157,57 @@ pub trait Plant: Sync {
     fn action_bounds(&self) -> Option<&ActionBounds> {
         None
     }
-    /// Executes `action` (already clipped to [`Plant::action_bounds`]) and returns what happened.
+    /// Executes `action` (length N, already clipped to [`Plant::action_bounds`]) and returns
+    /// what happened.
     fn rollout(&self, action: &[f64]) -> Rollout;
+
+    /// Executes all actions of an episode, `actions` row-major `R × N`, and returns the R
+    /// rollouts in order.
+    ///
+    /// The default calls [`Plant::rollout`] for each row, on rayon's thread pool when
+    /// `parallel` is set (results never depend on it). Override it where one call for the
+    /// whole batch is cheaper (a simulator stepping R worlds at once, a plant in Python), or to
+    /// report an error that is not a failed execution (a lost connection, an exception).
+    fn rollout_batch(&self, actions: &[f64], parallel: bool) -> Result<Vec<Rollout>> {
+        let n = self.action_dim();
+        if n == 0 || actions.len() % n != 0 {
+            return Err(Error::dimension(
+                "actions (a multiple of the action dimension)",
+                n,
+                actions.len(),
+            ));
+        }
+        Ok(if parallel {
+            actions
+                .par_chunks_exact(n)
+                .map(|y| self.rollout(y))
+                .collect()
+        } else {
+            actions.chunks_exact(n).map(|y| self.rollout(y)).collect()
+        })
+    }
 }
 
-impl<P: Plant + ?Sized> Plant for &P {
-    fn action_dim(&self) -> usize {
-        (**self).action_dim()
-    }
-    fn outcome_dim(&self) -> usize {
-        (**self).outcome_dim()
-    }
-    fn action_bounds(&self) -> Option<&ActionBounds> {
-        (**self).action_bounds()
-    }
-    fn rollout(&self, action: &[f64]) -> Rollout {
-        (**self).rollout(action)
-    }
+macro_rules! forward_plant {
+    ($($ty:ty),*) => {$(
+        impl<P: Plant + ?Sized> Plant for $ty {
+            fn action_dim(&self) -> usize {
+                (**self).action_dim()
+            }
+            fn outcome_dim(&self) -> usize {
+                (**self).outcome_dim()
+            }
+            fn action_bounds(&self) -> Option<&ActionBounds> {
+                (**self).action_bounds()
+            }
+            fn rollout(&self, action: &[f64]) -> Rollout {
+                (**self).rollout(action)
+            }
+            fn rollout_batch(&self, actions: &[f64], parallel: bool) -> Result<Vec<Rollout>> {
+                (**self).rollout_batch(actions, parallel)
+            }
+        }
+    )*};
 }
+
+forward_plant!(&P, Box<P>, Arc<P>);

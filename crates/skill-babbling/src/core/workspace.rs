@@ -26,7 +26,7 @@ pub trait WorkspaceModel: Send + Sync {
     /// Whether `x` lies inside the explored workspace.
     fn contains(&self, x: &[f64]) -> bool;
     /// Checks that the model's parts fit together (e.g. after loading it from a file).
-    fn validate(&self) -> Result<()> {
+    fn check(&self) -> Result<()> {
         Ok(())
     }
 }
@@ -116,7 +116,7 @@ impl WorkspaceModel for Prototypes {
     fn contains(&self, x: &[f64]) -> bool {
         x.len() == self.dim && self.nearest_distance(x) <= self.radius
     }
-    fn validate(&self) -> Result<()> {
+    fn check(&self) -> Result<()> {
         check::at_least("workspace dimension", self.dim, 1)?;
         check::positive("gamma", self.radius)?;
         if self.centres.len() != self.dim * self.ages.len() {

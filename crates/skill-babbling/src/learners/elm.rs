@@ -7,14 +7,14 @@
 //! `(i, j)` and `(j, i)`, so `P` stays exactly symmetric without a symmetrising pass (a
 //! triangle-only update was measured 2.5× slower, because `P H` then needs two triangular products).
 
-use crate::core::{BabbleRng, InverseModel, Learner, Samples};
+use crate::core::{BabbleRng, Check, InverseModel, Learner, Samples, Valid};
 use crate::error::{Error, Result, check};
 use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
-/// Which recursive least-squares rule updates the read-out (SPEC 2).
+/// Which recursive least-squares rule updates the read-out (Appendix, docs/design.md §2).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum RlsRule {
@@ -84,9 +84,8 @@ impl Default for ElmParams {
     }
 }
 
-impl ElmParams {
-    /// Checks every setting against its allowed range.
-    pub fn check(&self) -> Result<()> {
+impl Check for ElmParams {
+    fn check_ref(&self) -> Result<()> {
         check::at_least("elm.hidden", self.hidden, 1)?;
         check::positive("elm.input_range", self.input_range)?;
         check::non_negative("elm.bias_range", self.bias_range)?;
@@ -229,7 +228,7 @@ fn exp_bounded(x: f64) -> f64 {
     p * scale
 }
 
-impl Learner for ElmParams {
+impl Learner for Valid<ElmParams> {
     type Model = Elm;
 
     fn init(&self, x_ini: &[f64], y_ini: &[f64], rng: &mut BabbleRng) -> Result<Elm> {
@@ -240,8 +239,13 @@ impl Learner for ElmParams {
 impl Elm {
     /// An ELM with random hidden layer drawn from `rng`, initialised on the pair `(x1, y1)`:
     /// `P1 = (h hᵀ + ε I)⁻¹`, `W1 = P1 h y1ᵀ`.
-    pub fn new(params: ElmParams, x1: &[f64], y1: &[f64], rng: &mut BabbleRng) -> Result<Self> {
-        params.check()?;
+    pub fn new(
+        params: Valid<ElmParams>,
+        x1: &[f64],
+        y1: &[f64],
+        rng: &mut BabbleRng,
+    ) -> Result<Self> {
+        let params = params.into_inner();
         let (m, n, h) = (x1.len(), y1.len(), params.hidden);
         check::at_least("input dimension", m, 1)?;
         check::at_least("output dimension", n, 1)?;
@@ -555,8 +559,8 @@ impl InverseModel for Elm {
         }
     }
 
-    fn validate(&self) -> Result<()> {
-        self.params.check()?;
+    fn check(&self) -> Result<()> {
+        self.params.check_ref()?;
         let (m, n, h) = (self.input_dim, self.output_dim, self.params.hidden);
         let sizes = [
             ("input weights", self.w_inp.len(), h * m),
@@ -652,7 +656,13 @@ mod tests {
 
     fn elm(params: ElmParams) -> Elm {
         let mut rng = BabbleRng::seed_from_u64(3);
-        Elm::new(params, &[0.2, -0.3], &[0.1, 0.5, -0.2], &mut rng).unwrap()
+        Elm::new(
+            params.check().unwrap(),
+            &[0.2, -0.3],
+            &[0.1, 0.5, -0.2],
+            &mut rng,
+        )
+        .unwrap()
     }
 
     /// Relative difference of two matrices in the Frobenius norm, `‖a − b‖ / ‖b‖`.

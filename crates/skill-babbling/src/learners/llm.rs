@@ -33,7 +33,7 @@
 //! there the nearest centre's map takes over. Centres are searched by a linear scan (a few
 //! hundred centres cost microseconds).
 
-use crate::core::{BabbleRng, InverseModel, Learner, Samples};
+use crate::core::{BabbleRng, Check, InverseModel, Learner, Samples, Valid};
 use crate::error::{Error, Result, check};
 use serde::{Deserialize, Serialize};
 
@@ -64,16 +64,15 @@ impl Default for LlmParams {
     }
 }
 
-impl LlmParams {
-    /// Checks every setting against its allowed range.
-    pub fn check(&self) -> Result<()> {
+impl Check for LlmParams {
+    fn check_ref(&self) -> Result<()> {
         check::positive("llm.radius", self.radius)?;
         check::positive("llm.learning_rate", self.learning_rate)?;
         Ok(())
     }
 }
 
-impl Learner for LlmParams {
+impl Learner for Valid<LlmParams> {
     type Model = Llm;
 
     /// The LLM has no random initialisation: `rng` is not drawn from.
@@ -99,8 +98,8 @@ pub struct Llm {
 impl Llm {
     /// An LLM with the single centre `p_1 = x1`, `W_1 = 0`, `b_1 = y1` (Appendix): it predicts
     /// `y1` everywhere.
-    pub fn new(params: LlmParams, x1: &[f64], y1: &[f64]) -> Result<Self> {
-        params.check()?;
+    pub fn new(params: Valid<LlmParams>, x1: &[f64], y1: &[f64]) -> Result<Self> {
+        let params = params.into_inner();
         let (m, n) = (x1.len(), y1.len());
         check::at_least("input dimension", m, 1)?;
         check::at_least("output dimension", n, 1)?;
@@ -282,8 +281,8 @@ impl InverseModel for Llm {
         self.input_dim
     }
 
-    fn validate(&self) -> Result<()> {
-        self.params.check()?;
+    fn check(&self) -> Result<()> {
+        self.params.check_ref()?;
         let (m, n) = (self.input_dim, self.output_dim);
         let l = self.centres.len() / m.max(1);
         if m == 0
@@ -358,7 +357,7 @@ impl InverseModel for Llm {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::{GaussianNoise, Prototypes, SkillBabbler};
+    use crate::core::{BabblingParams, GaussianNoise, Prototypes, SkillBabbler};
     use crate::metrics::{error_stats, reaching_errors};
     use crate::tasks::planar_arm::{PlanarArm, paper_test_sets};
     use rand::{RngExt, SeedableRng};
@@ -379,7 +378,12 @@ mod tests {
     /// A 2 → 3 model trained on random samples of a smooth function around the origin.
     fn trained(seed: u64, samples: usize) -> Llm {
         let mut rng = BabbleRng::seed_from_u64(seed);
-        let mut model = Llm::new(LlmParams::default(), &[0.0, 0.0], &[0.0, 1.0, -1.0]).unwrap();
+        let mut model = Llm::new(
+            LlmParams::default().check().unwrap(),
+            &[0.0, 0.0],
+            &[0.0, 1.0, -1.0],
+        )
+        .unwrap();
         for _ in 0..samples {
             let x: [f64; 2] = [rng.random_range(-0.3..0.3), rng.random_range(-0.3..0.3)];
             let y = [x[0] + x[1], (4.0 * x[0]).sin(), x[1] * x[1]];
@@ -391,7 +395,7 @@ mod tests {
     #[test]
     fn first_sample_is_reproduced() {
         let (x1, y1) = ([0.3, -0.7], [1.5, -2.25, 0.125]);
-        let model = Llm::new(LlmParams::default(), &x1, &y1).unwrap();
+        let model = Llm::new(LlmParams::default().check().unwrap(), &x1, &y1).unwrap();
         assert_eq!(model.centres(), 1);
         assert_eq!(model.predict(&x1), y1);
         // W_1 = 0: the same action everywhere.
@@ -400,7 +404,8 @@ mod tests {
 
     #[test]
     fn new_centre_only_beyond_radius() {
-        let mut model = Llm::new(LlmParams::default(), &[0.0, 0.0], &[1.0]).unwrap();
+        let mut model =
+            Llm::new(LlmParams::default().check().unwrap(), &[0.0, 0.0], &[1.0]).unwrap();
         model.learn(&one(&[0.099, 0.0], &[2.0], 1.0));
         assert_eq!(model.centres(), 1, "a sample within d made a centre");
         model.learn(&one(&[0.0, -0.101], &[2.0], 1.0));
@@ -426,7 +431,12 @@ mod tests {
 
         // One centre with a non-zero slope: the new centre continues its affine map exactly,
         // so the function does not change anywhere.
-        let mut single = Llm::new(LlmParams::default(), &[0.0, 0.0], &[1.0, 2.0]).unwrap();
+        let mut single = Llm::new(
+            LlmParams::default().check().unwrap(),
+            &[0.0, 0.0],
+            &[1.0, 2.0],
+        )
+        .unwrap();
         single.learn(&one(&[0.05, 0.02], &[1.5, 1.0], 1.0));
         single.learn(&one(&[-0.03, 0.06], &[0.5, 2.5], 1.0));
         assert_eq!(single.centres(), 1);
@@ -442,7 +452,7 @@ mod tests {
     #[test]
     fn single_centre_step_has_the_closed_form() {
         let (x1, y1) = ([0.3, -0.2], [1.0, 2.0, -1.0]);
-        let mut model = Llm::new(LlmParams::default(), &x1, &y1).unwrap();
+        let mut model = Llm::new(LlmParams::default().check().unwrap(), &x1, &y1).unwrap();
         // x̂ = (0.5, −0.3), |x̂|² = 0.34, within d. e = y − y1 = (1, −2, 2), α = η w = 0.2.
         let x = [0.35, -0.23];
         let y = [2.0, 0.0, 1.0];
@@ -468,7 +478,7 @@ mod tests {
         let x = [0.06];
         let y = [3.0, 0.0];
         // η w (1 + |x̂|²) = 0.25 · 10 · 1.36 = 3.4 > 1: the cap 1/s applies and fits exactly.
-        let mut model = Llm::new(LlmParams::default(), &x1, &y1).unwrap();
+        let mut model = Llm::new(LlmParams::default().check().unwrap(), &x1, &y1).unwrap();
         model.learn(&one(&x, &y, 10.0));
         assert!(
             max_diff(&model.predict(&x), &y) < 1e-12,
@@ -476,7 +486,7 @@ mod tests {
             model.predict(&x)
         );
         // Just below the cap the raw step applies: share 0.25 · 2.9 · 1.36 = 0.986.
-        let mut model = Llm::new(LlmParams::default(), &x1, &y1).unwrap();
+        let mut model = Llm::new(LlmParams::default().check().unwrap(), &x1, &y1).unwrap();
         model.learn(&one(&x, &y, 2.9));
         let share = 0.25 * 2.9 * 1.36;
         let expected = [1.0 + share * 2.0, -1.0 + share];
@@ -503,7 +513,8 @@ mod tests {
         // error keeps shrinking slowly: measured 2.9e-3 mean, 1.1e-2 max after 5000 samples.
         let f = |x: f64| [2.0 * x + 0.5, -0.7 * x - 1.0];
         let mut rng = BabbleRng::seed_from_u64(7);
-        let mut model = Llm::new(LlmParams::default(), &[0.0], &[0.0, 0.0]).unwrap();
+        let mut model =
+            Llm::new(LlmParams::default().check().unwrap(), &[0.0], &[0.0, 0.0]).unwrap();
         let grid: Vec<f64> = (0..=180).map(|i| -0.9 + 0.01 * i as f64).collect();
         let errors = |model: &Llm| -> Vec<f64> {
             grid.iter()
@@ -582,7 +593,6 @@ mod tests {
             };
             let err = p.check().unwrap_err().to_string();
             assert!(err.contains(name), "{err}");
-            assert!(Llm::new(p, &[0.0], &[0.0]).is_err());
         }
         for bad in [0.0, -0.25, f64::NAN, f64::INFINITY] {
             let p = LlmParams {
@@ -592,7 +602,7 @@ mod tests {
             let err = p.check().unwrap_err().to_string();
             assert!(err.contains("llm.learning_rate"), "{err}");
         }
-        let p = LlmParams::default();
+        let p = LlmParams::default().check().unwrap();
         assert!(Llm::new(p.clone(), &[], &[1.0]).is_err());
         assert!(Llm::new(p.clone(), &[0.0], &[]).is_err());
         assert!(Llm::new(p.clone(), &[f64::NAN], &[1.0]).is_err());
@@ -604,25 +614,22 @@ mod tests {
         let arm = PlanarArm::paper(10).unwrap();
         let set = paper_test_sets(&arm).unwrap().swap_remove(0);
         let mut b = SkillBabbler::builder(
-            arm.clone(),
-            LlmParams::default(),
+            BabblingParams::new(10, 0.075).check().unwrap(),
+            LlmParams::default().check().unwrap(),
             Prototypes::new(2, 0.1).unwrap(),
+            GaussianNoise::isotropic(0.2).unwrap(),
         )
-        .initial_action(arm.home_posture())
-        .rollouts(10)
-        .sigma_task(0.075)
-        .noise(GaussianNoise::isotropic(0.2).unwrap())
         .seed(1)
-        .build()
+        .start_on(&arm, arm.home_posture())
         .unwrap();
-        let median = |b: &SkillBabbler<PlanarArm, Llm, Prototypes>| {
-            error_stats(&reaching_errors(b.plant(), b.model(), &set.targets))
+        let median = |b: &SkillBabbler<Llm, Prototypes>| {
+            error_stats(&reaching_errors(&arm, b.model(), &set.targets))
                 .unwrap()
                 .median
         };
         let start = median(&b);
         for _ in 0..300 {
-            b.step().unwrap();
+            b.step(&arm).unwrap();
         }
         let end = median(&b);
         assert!(b.model().centres() > 20, "{} centres", b.model().centres());

@@ -5,3 +5,6 @@ pub mod llm;
 
 pub use elm::{Elm, ElmParams, InputScaling, RlsRule, RlsUpdate};
 pub use llm::{Llm, LlmParams};
+pub mod any;
+
+pub use any::{AnyLearner, AnyModel, Babbler, LearnerKind};

@@ -1,4 +1,4 @@
-//! The bin-picking cell of SPEC 3 ("Bin picking (5.3)") and collision checking of the KUKA LWR 4
+//! The bin-picking cell (Sect. 5.3, docs/design.md §5) and collision checking of the KUKA LWR 4
 //! against it.
 //!
 //! The robot is a chain of capsules between the points of [`Lwr4::frames`](super::kuka::Lwr4::frames)
@@ -55,7 +55,7 @@ pub struct ArmCapsules {
 }
 
 impl ArmCapsules {
-    /// The sizes of SPEC 3.
+    /// The radii of docs/design.md §5.
     pub fn paper() -> Self {
         ArmCapsules {
             base_column: 0.08,
@@ -114,7 +114,7 @@ pub struct Cell {
 }
 
 impl Cell {
-    /// The layout of SPEC 3, in metres: table top z = 0 with the mount at the origin (shoulder
+    /// The layout of docs/design.md §5, in metres: table top z = 0, mount at the origin (shoulder
     /// at (0, 0, 0.31)); ceiling z = 0.78; a 30 × 30 × 30 cm bin whose inner cuboid is
     /// x ∈ [0.33, 0.63], y ∈ [−0.15, 0.15], z ∈ [0.01, 0.31], with walls and floor 0.01 thick:
     /// the floor spans x ∈ [0.32, 0.64], y ∈ [−0.16, 0.16], z ∈ [0, 0.01] on the table; the walls
@@ -400,7 +400,7 @@ mod tests {
 
     /// Position-only IK to the bin centre, first to a point above the bin and then down.
     ///
-    /// Started from the SPEC's start posture (joint 1 at 90°, the arm comes in over the +y wall)
+    /// From the start posture of docs/design.md §5 (joint 1 at 90°, the arm comes over the +y wall)
     /// the forearm ends within ±2 mm of the +y wall's rim (clearance +0.6 mm to −2.2 mm for
     /// intermediate heights 0.40..0.70 m), so that route is not asserted; started in the x–z
     /// plane (joint 1 at 0, elbow up) the arm comes in over the robot-side wall with 5.5 cm to

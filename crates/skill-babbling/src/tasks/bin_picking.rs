@@ -1,4 +1,4 @@
-//! Collision-free bin picking with the KUKA LWR 4 (Sect. 5.3, SPEC 3 "Bin picking"): a
+//! Collision-free bin picking with the KUKA LWR 4 (Sect. 5.3, docs/design.md §5): a
 //! joint-space DMP with its goal as the action (`y ∈ R^77`), the tool point of the goal posture
 //! as the outcome, and feasibility (no collision with the [`Cell`], joint ranges kept) checked at
 //! every step of the rollout.
@@ -19,7 +19,7 @@ use crate::tasks::kuka::{
     DOF, IkParams, Lwr4, SHOULDER_HEIGHT, ToolGoal, joint_bounds, norm, sub, within_limits,
 };
 
-/// The start posture of every motion, in degrees (SPEC 3): the arm turned to the left of the
+/// Start posture of every motion, in degrees (docs/design.md §5): the arm turned to the left of the
 /// bin (+y), elbow bent, tool pointing down.
 pub const START_DEG: [f64; DOF] = [90.0, -40.0, 0.0, 40.0, 0.0, -50.0, 0.0];
 /// Samples K of the demonstration.
@@ -27,7 +27,7 @@ pub const DEMO_SAMPLES: usize = 100;
 /// Where the demonstration grasps in the paper's cell: the centre of the bin's inner cuboid, in
 /// metres (a demonstration in another cell grasps at its bin's centre, at this height).
 pub const GRASP: [f64; 3] = [0.48, 0.0, 0.16];
-/// Height of the demonstration's tool point above the left wall's rim, in metres (SPEC 3).
+/// Height of the demonstration's tool point above the left wall's rim, metres (docs/design.md §5).
 pub const RIM_CLEARANCE: f64 = 0.03;
 /// World y of the approach way point, outside the bin to the left (metres).
 pub const APPROACH_Y: f64 = 0.40;
@@ -62,7 +62,7 @@ pub struct Demonstration {
 }
 
 impl Demonstration {
-    /// The demonstration of SPEC 3 in `cell`, made with `robot`. Way points: the start's tool
+    /// The demonstration of docs/design.md §5 in `cell`, by `robot`. Way points: the start's tool
     /// point; an approach point left of the bin ([`APPROACH_Y`]); [`RIM_CLEARANCE`] above the
     /// middle of the left wall; a pre-grasp at that height above the bin centre; straight down
     /// to the bin centre at [`GRASP`]'s height. One minimum-jerk time law over the length of the
@@ -245,13 +245,19 @@ impl BinPicking {
     /// The paper's diagonal exploration noise (Sect. 5.3.2): `0.1 · std(ω)` for each shape
     /// weight, 0.05 rad for each goal joint.
     pub fn paper_noise(&self) -> Vec<f64> {
+        self.paper_noise_with(WEIGHT_NOISE, GOAL_NOISE)
+    }
+
+    /// The diagonal exploration noise with `weight_noise · std(ω)` for each shape weight and
+    /// `goal_noise` radians for each goal joint.
+    pub fn paper_noise_with(&self, weight_noise: f64, goal_noise: f64) -> Vec<f64> {
         let n = self.dmp.n_parameters(false);
-        let mut sigmas = vec![WEIGHT_NOISE * self.dmp.std_of_weights(); n];
-        sigmas.extend([GOAL_NOISE; DOF]);
+        let mut sigmas = vec![weight_noise * self.dmp.std_of_weights(); n];
+        sigmas.extend([goal_noise; DOF]);
         sigmas
     }
 
-    /// The ELM's input map of SPEC 2: `(x − bin centre) / half the bin's width`, so that the bin
+    /// The ELM input map (docs/design.md §2): `(x − bin centre) / half the bin's width`: the bin
     /// spans [−1, 1] in every direction.
     pub fn input_scaling(&self) -> InputScaling {
         let (lo, hi) = self.cell.bin_inner();
@@ -306,7 +312,7 @@ impl BinPicking {
         Softmax::new("path-length", alpha, norm, path_length)
     }
 
-    /// The 64 test targets of SPEC 3: a 4 × 4 × 4 grid in the bin, [`TEST_WALL_MARGIN`] from the
+    /// The 64 test targets of docs/design.md §5: a 4×4×4 grid, [`TEST_WALL_MARGIN`] from the bin's
     /// side walls and [`TEST_FLOOR_MARGIN`] from floor and rim.
     pub fn test_set(&self) -> TestSet {
         let (lo, hi) = self.cell.bin_inner();
@@ -509,7 +515,7 @@ mod tests {
             r.outcome
         );
         assert!(r.feasible);
-        // SPEC 3: the demonstration's DMP clears every obstacle by at least 3 cm.
+        // docs/design.md §5: the demonstration's DMP clears every obstacle by at least 3 cm.
         assert!(t.clearance(motion) >= 0.03);
         assert!(norm(sub([r.outcome[0], r.outcome[1], r.outcome[2]], GRASP)) < 0.01);
     }
@@ -535,7 +541,7 @@ mod tests {
         eprintln!(
             "baseline: {free}/64 collision-free, goal clearance >= {worst_goal:.4}, error <= {worst_err:.2e}"
         );
-        // Every goal posture is free (SPEC 3 asks ≥ 1.5 cm; this layout gives 1.49 cm), so the
+        // Every goal posture is free (docs/design.md §5 asks ≈ 1.5 cm; here 1.49 cm), so the
         // baseline's collisions happen in the transit, as in the paper.
         assert!(worst_goal >= 0.0145, "goal clearance {worst_goal}");
         assert!(worst_err < 1e-3);

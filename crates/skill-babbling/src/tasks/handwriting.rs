@@ -9,7 +9,7 @@ use crate::tasks::via_points::{ViaPoint, via_points};
 
 /// Extra steps a rollout runs past the demonstration's length (Sect. 5: K + 30).
 pub const EXTRA_STEPS: usize = 30;
-/// Offset of the four extra test positions around each via point (SPEC 3).
+/// Offset of the four extra test positions around each via point (docs/design.md §4).
 pub const TEST_OFFSET: f64 = 0.15;
 
 /// A parameterized via-point motion: action `ω = vec(W)` of a DMP fitted to a demonstration,
@@ -115,7 +115,7 @@ impl ViaPointTask {
         }))
     }
 
-    /// The test targets of SPEC 3: per via point the demonstration's position and four more
+    /// The test targets of docs/design.md §4: per via point the demonstration's and four more
     /// [`TEST_OFFSET`] away (±x, ±y), all combinations across via points (5^V targets).
     pub fn test_set(&self) -> TestSet {
         let options: Vec<Vec<Vec<f64>>> = self
@@ -188,7 +188,10 @@ impl Plant for ViaPointTask {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::{GaussianNoise, InverseModel, Prototypes, SkillBabbler, StopRule};
+    use crate::core::{
+        BabblingParams, Check, GaussianNoise, InverseModel, Observers, Prototypes, SkillBabbler,
+        StopRule,
+    };
     use crate::evaluation::Evaluator;
     use crate::learners::ElmParams;
     use crate::tasks::via_points::{Shape, builtin_demo};
@@ -244,7 +247,7 @@ mod tests {
         let inside = Rollout::outcome(vec![v[0] + 0.2, v[1] + 0.2]);
         let outside = Rollout::outcome(vec![v[0] + 0.25, v[1] + 0.25]);
         let rollouts = vec![inside, outside];
-        let actions = vec![vec![0.0]; 2];
+        let actions = crate::core::Rows::zeros(2, 1);
         let view = crate::core::EpisodeView {
             seed_outcome: &v,
             seed_action: &[0.0],
@@ -271,25 +274,30 @@ mod tests {
         let sets = vec![t.test_set()];
         let x_dim = t.outcome_dim();
         let b = SkillBabbler::builder(
-            t.clone(),
+            BabblingParams::new(20, 0.075).check().unwrap(),
             ElmParams {
                 input_range: 2.0,
                 ..ElmParams::default()
-            },
+            }
+            .check()
+            .unwrap(),
             Prototypes::new(x_dim, 0.1).unwrap(),
+            GaussianNoise::isotropic(t.paper_sigma_act()).unwrap(),
         )
-        .initial_action(t.initial_action())
-        .rollouts(20)
-        .sigma_task(0.075)
-        .noise(GaussianNoise::isotropic(t.paper_sigma_act()).unwrap())
         .criterion(t.jerk_criterion(100.0, SoftmaxNorm::Max).unwrap())
         .criterion(t.region_criterion(0.3).unwrap())
         .seed(1)
-        .build();
+        .start_on(&t, t.initial_action());
         let mut b = b.unwrap();
-        let mut eval = Evaluator::new(sets, 100).unwrap();
-        b.run(&StopRule::after(300), &mut [&mut eval]).unwrap();
-        let first = eval.history()[0].sets[0].error.mean;
+        let mut eval = Evaluator::new(std::sync::Arc::new(t.clone()), sets, 100).unwrap();
+        let freq = eval.frequency();
+        b.run(
+            &t,
+            &StopRule::after(300),
+            &mut Observers::new().with(&mut eval, freq),
+        )
+        .unwrap();
+        let first = eval.history().all()[0].sets[0].error.mean;
         let last = eval.latest().unwrap().sets[0].error.mean;
         assert!(
             last < 0.01 && last < first / 5.0,

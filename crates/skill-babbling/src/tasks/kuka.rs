@@ -1,7 +1,7 @@
-//! Kinematics of the 7-DOF KUKA LWR 4 for the bin-picking task (SPEC 3, Sect. 5.3 of the paper).
+//! Kinematics of the 7-DOF KUKA LWR 4 for the bin-picking task (Sect. 5.3, docs/design.md §5).
 //!
 //! The model is the standard (distal) Denavit-Hartenberg table of roboticstoolbox's `LWR4`
-//! (see `shared/data/README.md`), with the tool `transl(0, 0, 0.103) · trotz(−π/4)` after
+//! (see `tests/data/README.md`), with the tool `transl(0, 0, 0.103) · trotz(−π/4)` after
 //! frame 7. Only positions are needed by the task (the outcome is the tool point, collisions
 //! are checked with capsules between frame origins), so everything here works on positions and
 //! a position-only Jacobian; the tool's rotation about z moves no point and is left out.
@@ -627,14 +627,14 @@ mod tests {
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
-    /// Where CI and the dev machine put the shared reference data: `shared/` beside the repo.
-    const DATA_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/");
+    /// The reference data kept in the crate (see `tests/data/README.md`).
+    const DATA_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/");
 
     /// Rows `(q, position)` of a reference CSV (comment line, header `q1..q7,x,y,z`).
     fn reference(name: &str) -> Vec<([f64; DOF], [f64; 3])> {
         let path = format!("{DATA_DIR}{name}");
         let text = std::fs::read_to_string(&path).unwrap_or_else(|e| {
-            panic!("reference data {path} is missing ({e}): clone `shared/` beside the repo root")
+            panic!("reference data {path} is missing ({e}): it belongs in the crate's tests/data")
         });
         let mut lines = text
             .lines()

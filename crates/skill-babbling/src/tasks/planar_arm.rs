@@ -1,7 +1,7 @@
 //! Planar arms (Sect. 4 of the paper): the N-joint reaching task, the 2-joint "height only"
 //! task of Sect. 4.1, and the fixed test targets on which their reaching errors are measured.
 //!
-//! The test targets follow SPEC 3: the reachable set is estimated by sampling the forward
+//! The test targets follow docs/design.md §3: the reachable set is estimated by sampling the
 //! kinematics with a private fixed-seed generator (never the run's), rastered, and a square grid
 //! is kept where it lies at least a margin inside that raster, with the grid spacing chosen so
 //! that exactly the requested number of points remain.
@@ -20,6 +20,12 @@ use std::f64::consts::PI;
 pub struct PlanarArm {
     lengths: Vec<f64>,
     bounds: ActionBounds,
+}
+
+/// The paper's exploration noise for an N-joint arm, σ_act = 0.2·√(10/N) rad (Sect. 4.3: the
+/// noise per joint shrinks so that the end effector's spread stays the same).
+pub fn paper_sigma_act(dof: usize) -> f64 {
+    0.2 * (10.0 / dof as f64).sqrt()
 }
 
 impl PlanarArm {
@@ -203,7 +209,7 @@ impl Plant for ArmHeight {
 /// The test sets' type, shared by every task (defined with the evaluator that uses it).
 pub use crate::evaluation::TestSet;
 
-/// The test targets of SPEC 3 for `arm`: the points of a square grid that lie more than `margin`
+/// The test targets of docs/design.md §3 for `arm`: the square-grid points more than `margin`
 /// inside the reachable set, with the spacing chosen so that exactly `count` points remain.
 ///
 /// The reachable set is rastered with cells of reach/400 (2.5 mm for the 1 m paper arms) from
@@ -234,7 +240,7 @@ pub fn paper_test_sets(arm: &PlanarArm) -> Result<Vec<TestSet>> {
     ])
 }
 
-/// The sampled reachable workspace of an arm, from one raster: the test sets of SPEC 3 and a
+/// An arm's sampled reachable workspace, from one raster: the test sets of docs/design.md §3 and a
 /// dense sample of the true workspace for the workspace-model coverage of Sect. 4.3.
 #[derive(Clone, Debug)]
 pub struct ArmWorkspace {

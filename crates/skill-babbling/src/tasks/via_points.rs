@@ -1,4 +1,4 @@
-//! Demonstrations and their via points (Sect. 5.2 of the paper, SPEC 3).
+//! Demonstrations and their via points (Sect. 5.2 of the paper, docs/design.md §4).
 //!
 //! The via points of a demonstration are the interior minima of its speed with the largest
 //! prominence ("minimum velocity criterion"). Prominence is taken as in signal processing, on

@@ -2,10 +2,11 @@
 //! drops below 5 cm and until the workspace model covers 80 % of the workspace, against the
 //! number of joints, for each learner, with a linear fit.
 
-use crate::config::{Config, LearnerKind};
-use crate::files::{write_atomic, write_json};
-use crate::trials::{self, Spread, TrialsOptions};
-use anyhow::{Result, bail};
+use super::config::Config;
+use super::files::{write_atomic, write_json};
+use super::trials::{self, Spread, TrialsOptions};
+use crate::error::{Error, Result};
+use crate::learners::LearnerKind;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -113,6 +114,9 @@ pub struct Scaling {
 }
 
 /// Runs the study: trials of the planar arm for every learner and number of joints.
+///
+/// `base` holds the settings as the user gave them (not resolved), so that σ_act follows each
+/// number of joints unless the user set it.
 pub fn run_scaling(
     base: &Config,
     dofs: &[usize],
@@ -120,7 +124,9 @@ pub fn run_scaling(
     opts: &TrialsOptions,
 ) -> Result<Scaling> {
     if dofs.is_empty() || learners.is_empty() {
-        bail!("the scaling study needs at least one --dof and one --learner");
+        return Err(Error::Config(
+            "the scaling study needs at least one --dof and one --learner".into(),
+        ));
     }
     let mut out = Vec::new();
     for &learner in learners {
@@ -130,7 +136,6 @@ pub fn run_scaling(
             let config = Config {
                 learner,
                 dof: Some(dof),
-                sigma_act: None,
                 ..base.clone()
             }
             .resolve()?;
@@ -138,12 +143,13 @@ pub fn run_scaling(
                 &config,
                 &TrialsOptions {
                     out: dir.clone(),
-                    stop: opts.stop.clone(),
-                    ..*opts
+                    ..opts.clone()
                 },
             )?;
-            if opts.stop.load(std::sync::atomic::Ordering::Relaxed) {
-                bail!("stopped by the user; continue with --resume");
+            if opts.monitor.as_ref().is_some_and(|m| m.stop_requested()) {
+                return Err(Error::Config(
+                    "stopped by the user; continue with --resume".into(),
+                ));
             }
             rows.push(thresholds(&dir, dof, opts.trials)?);
         }
@@ -227,44 +233,6 @@ fn scaling_csv(s: &Scaling) -> String {
         }
     }
     out
-}
-
-/// Prints the study for a person.
-pub fn print_scaling(s: &Scaling, out: &Path) {
-    println!(
-        "episodes until median error < {} cm / workspace coverage > {:.0} % (median [25 %, 75 %] of {} trials)",
-        100.0 * s.error_threshold,
-        100.0 * s.coverage_threshold,
-        s.trials
-    );
-    let show = |t: &Threshold| match t.episodes {
-        Some(e) => format!("{:>6.0} [{:.0}, {:.0}]", e.median, e.p25, e.p75),
-        None => format!(
-            "not reached by most ({} of {})",
-            t.per_trial.iter().flatten().count(),
-            t.per_trial.len()
-        ),
-    };
-    for l in &s.learners {
-        println!("  {}:", l.learner.to_uppercase());
-        for r in &l.dofs {
-            println!(
-                "    {:>3} joints: error {:<22} coverage {}",
-                r.dof,
-                show(&r.error_below),
-                show(&r.coverage_above)
-            );
-        }
-        for (name, fit) in [("error", &l.error_fit), ("coverage", &l.coverage_fit)] {
-            if let Some(f) = fit {
-                println!(
-                    "    linear fit ({name}): {:.2} episodes per joint + {:.1}, R² = {:.3}",
-                    f.slope, f.intercept, f.r2
-                );
-            }
-        }
-    }
-    println!("  results in {}", out.display());
 }
 
 #[cfg(test)]

@@ -1,16 +1,24 @@
-//! Experiment settings: the paper's presets, overridden by a TOML file and by flags.
+//! Experiment settings: the paper's presets, overridden by a TOML file and by the caller.
+//!
+//! Every default is the paper's value, with its source beside it; where the paper is silent,
+//! the choice is explained in `docs/design.md`.
 
-use anyhow::{Context, Result, bail};
+use crate::core::{Check, SoftmaxNorm, Valid};
+use crate::error::{Error, Result};
+use crate::learners::{AnyLearner, ElmParams, LearnerKind, LlmParams};
 use serde::{Deserialize, Serialize};
-use skill_babbling::core::SoftmaxNorm;
-use skill_babbling::learners::{ElmParams, LlmParams};
 use std::path::Path;
 use std::path::PathBuf;
 
-/// The experiments this tool runs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+/// An error about the settings as a whole (not one setting's range).
+fn invalid(msg: impl Into<String>) -> Error {
+    Error::Config(msg.into())
+}
+
+/// The experiments of the paper.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum Experiment {
+pub enum ExperimentKind {
     /// Sect. 4.2: an N-joint planar arm reaching 2-D end-effector positions.
     PlanarArm,
     /// Sect. 4.1: a 2-joint arm controlling only the end-effector height.
@@ -21,14 +29,22 @@ pub enum Experiment {
     BinPicking,
 }
 
-impl Experiment {
+impl ExperimentKind {
+    /// Every experiment, in the paper's order.
+    pub const ALL: [ExperimentKind; 4] = [
+        ExperimentKind::ArmHeight,
+        ExperimentKind::PlanarArm,
+        ExperimentKind::ViaPoints,
+        ExperimentKind::BinPicking,
+    ];
+
     /// The name used on the command line and in files.
     pub fn name(self) -> &'static str {
         match self {
-            Experiment::PlanarArm => "planar-arm",
-            Experiment::ArmHeight => "arm-height",
-            Experiment::ViaPoints => "via-points",
-            Experiment::BinPicking => "bin-picking",
+            ExperimentKind::PlanarArm => "planar-arm",
+            ExperimentKind::ArmHeight => "arm-height",
+            ExperimentKind::ViaPoints => "via-points",
+            ExperimentKind::BinPicking => "bin-picking",
         }
     }
 }
@@ -43,34 +59,19 @@ pub enum HeightStart {
     NearSingular,
 }
 
-/// The inverse-model learner.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum LearnerKind {
-    /// Extreme learning machine with weighted RLS (settings in `[elm]`).
-    Elm,
-    /// Locally linear model (settings in `[llm]`).
-    Llm,
-}
-
-impl LearnerKind {
-    /// The name used in files, folders and tables.
-    pub fn name(self) -> &'static str {
-        match self {
-            LearnerKind::Elm => "elm",
-            LearnerKind::Llm => "llm",
-        }
-    }
-}
-
-impl std::str::FromStr for LearnerKind {
-    type Err = anyhow::Error;
+impl std::str::FromStr for ExperimentKind {
+    type Err = Error;
     fn from_str(s: &str) -> Result<Self> {
-        match s {
-            "elm" => Ok(LearnerKind::Elm),
-            "llm" => Ok(LearnerKind::Llm),
-            other => bail!("unknown learner `{other}`: expected `elm` or `llm`"),
-        }
+        ExperimentKind::ALL
+            .into_iter()
+            .find(|e| e.name() == s)
+            .ok_or_else(|| {
+                Error::setting(
+                    "experiment",
+                    format!("`{s}`"),
+                    "one of `arm-height`, `planar-arm`, `via-points`, `bin-picking`",
+                )
+            })
     }
 }
 
@@ -136,14 +137,14 @@ pub struct BinSettings {
     pub weight_noise: f64,
     /// Exploration noise of each goal joint, radians.
     pub goal_noise: f64,
-    /// Scale the ELM's inputs to the bin ((x − centre) / 0.15 m), as SPEC 2 asks; false feeds
+    /// Scale the ELM's inputs to the bin ((x − centre) / 0.15 m), docs/design.md §2; false feeds
     /// raw metres.
     pub scale_inputs: bool,
 }
 
 impl Default for BinSettings {
     fn default() -> Self {
-        use skill_babbling::tasks::bin_picking::{GOAL_NOISE, WEIGHT_NOISE};
+        use crate::tasks::bin_picking::{GOAL_NOISE, WEIGHT_NOISE};
         BinSettings {
             path_alpha: 1.0,
             path_norm: SoftmaxNorm::Max,
@@ -159,7 +160,7 @@ impl Default for BinSettings {
 #[serde(deny_unknown_fields)]
 pub struct Config {
     /// Which experiment.
-    pub experiment: Experiment,
+    pub experiment: ExperimentKind,
     /// Seed of the run's random stream.
     pub seed: u64,
     /// Episode budget.
@@ -221,7 +222,7 @@ pub const MAX_DOF: usize = 1000;
 
 impl Config {
     /// The paper's settings for `experiment`.
-    pub fn preset(experiment: Experiment) -> Config {
+    pub fn preset(experiment: ExperimentKind) -> Config {
         let common = Config {
             experiment,
             seed: 1,
@@ -246,11 +247,11 @@ impl Config {
             elm_range_default: true,
         };
         let mut preset = match experiment {
-            Experiment::PlanarArm => Config {
+            ExperimentKind::PlanarArm => Config {
                 dof: Some(10),
                 ..common
             },
-            Experiment::ArmHeight => Config {
+            ExperimentKind::ArmHeight => Config {
                 episodes: 20,
                 rollouts: 100,
                 gamma: 0.2,
@@ -264,7 +265,7 @@ impl Config {
                 direction: true,
                 ..common
             },
-            Experiment::ViaPoints => Config {
+            ExperimentKind::ViaPoints => Config {
                 episodes: 5000,
                 rollouts: 20,
                 gamma: 0.1,
@@ -273,7 +274,7 @@ impl Config {
                 via: Some(ViaSettings::default()),
                 ..common
             },
-            Experiment::BinPicking => Config {
+            ExperimentKind::BinPicking => Config {
                 episodes: 5000,
                 rollouts: 10,
                 gamma: 0.02,
@@ -289,27 +290,30 @@ impl Config {
     }
 
     /// The preset for `experiment`, overridden by the TOML file at `path` (if any).
-    pub fn load(experiment: Experiment, path: Option<&Path>) -> Result<Config> {
+    pub fn load(experiment: ExperimentKind, path: Option<&Path>) -> Result<Config> {
         let Some(path) = path else {
             return Ok(Config::preset(experiment));
         };
         let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read config file {}", path.display()))?;
+            .map_err(|e| Error::io("cannot read config file", path, e))?;
         Config::from_toml(experiment, &text)
-            .with_context(|| format!("invalid config file {}", path.display()))
+            .map_err(|e| invalid(format!("config file {}: {e}", path.display())))
     }
 
     /// The preset overridden by the settings in `text` (TOML); unknown keys are errors.
-    pub fn from_toml(experiment: Experiment, text: &str) -> Result<Config> {
-        let user: toml::Table = toml::from_str(text)?;
+    pub fn from_toml(experiment: ExperimentKind, text: &str) -> Result<Config> {
+        let user: toml::Table = toml::from_str(text).map_err(|e| invalid(e.to_string()))?;
         if let Some(e) = user.get("experiment") {
-            let named: Experiment = e.clone().try_into().context("setting `experiment`")?;
+            let named: ExperimentKind = e
+                .clone()
+                .try_into()
+                .map_err(|e| invalid(format!("setting `experiment`: {e}")))?;
             if named != experiment {
-                bail!(
+                return Err(invalid(format!(
                     "the file is for experiment `{}`, but `{}` was asked for",
                     named.name(),
                     experiment.name()
-                );
+                )));
             }
         }
         let radius_given = user
@@ -320,9 +324,10 @@ impl Config {
             .get("elm")
             .and_then(|t| t.as_table())
             .is_some_and(|t| t.contains_key("input_range"));
-        let mut merged = toml::Table::try_from(Config::preset(experiment))?;
+        let mut merged = toml::Table::try_from(Config::preset(experiment))
+            .map_err(|e| invalid(e.to_string()))?;
         merge(&mut merged, user);
-        let mut config: Config = merged.try_into()?;
+        let mut config: Config = merged.try_into().map_err(|e| invalid(e.to_string()))?;
         config.elm_range_default = !range_given;
         if !radius_given {
             config.llm.radius = config.gamma;
@@ -330,52 +335,59 @@ impl Config {
         Ok(config)
     }
 
-    /// Fills in the settings whose defaults depend on others, then checks every range.
-    pub fn resolve(mut self) -> Result<Config> {
+    /// Fills in the settings whose defaults depend on others, then checks every range: only
+    /// resolved, checked settings build an experiment.
+    pub fn resolve(mut self) -> Result<Valid<Config>> {
         match self.experiment {
-            Experiment::PlanarArm => {
+            ExperimentKind::PlanarArm => {
                 if self.start.is_some() {
-                    bail!("setting `start` applies to arm-height only");
+                    return Err(invalid("setting `start` applies to arm-height only"));
                 }
                 let dof = self.dof.unwrap_or(10);
                 if !(1..=MAX_DOF).contains(&dof) {
-                    bail!("invalid setting `dof` = {dof}: must be an integer in [1, {MAX_DOF}]");
+                    return Err(invalid(format!(
+                        "invalid setting `dof` = {dof}: must be an integer in [1, {MAX_DOF}]"
+                    )));
                 }
                 self.dof = Some(dof);
                 self.sigma_act
-                    .get_or_insert(0.2 * (10.0 / dof as f64).sqrt());
+                    .get_or_insert(crate::tasks::planar_arm::paper_sigma_act(dof));
             }
-            Experiment::ArmHeight => {
+            ExperimentKind::ArmHeight => {
                 if self.dof.is_some() {
-                    bail!(
-                        "setting `dof` applies to planar-arm only (the height task has 2 joints)"
-                    );
+                    return Err(invalid(
+                        "setting `dof` applies to planar-arm only (the height task has 2 joints)",
+                    ));
                 }
                 self.start.get_or_insert(HeightStart::ElbowUp);
                 self.sigma_act.get_or_insert(0.26);
             }
-            Experiment::ViaPoints => {
+            ExperimentKind::ViaPoints => {
                 if self.dof.is_some() || self.start.is_some() {
-                    bail!("settings `dof` and `start` do not apply to via-points");
+                    return Err(invalid(
+                        "settings `dof` and `start` do not apply to via-points",
+                    ));
                 }
                 let via = self.via.get_or_insert_with(ViaSettings::default);
-                let task = crate::task::via_task(via)?;
+                let task = super::experiment::via_task(via)?;
                 via.count = Some(task.via_points().len());
                 self.sigma_act.get_or_insert(task.paper_sigma_act());
             }
-            Experiment::BinPicking => {
+            ExperimentKind::BinPicking => {
                 if self.dof.is_some() || self.start.is_some() {
-                    bail!("settings `dof` and `start` do not apply to bin-picking");
+                    return Err(invalid(
+                        "settings `dof` and `start` do not apply to bin-picking",
+                    ));
                 }
                 if self.sigma_act.is_some() {
-                    bail!(
+                    return Err(invalid(
                         "setting `sigma_act` does not apply to bin-picking, whose noise is \
-                         diagonal: set `[bin] weight_noise` (× std(ω)) and `goal_noise` (rad)"
-                    );
+                         diagonal: set `[bin] weight_noise` (× std(ω)) and `goal_noise` (rad)",
+                    ));
                 }
                 let bin = self.bin.get_or_insert_with(BinSettings::default);
                 if bin.scale_inputs && self.elm.input_scaling.is_none() {
-                    self.elm.input_scaling = Some(crate::task::bin_task()?.input_scaling());
+                    self.elm.input_scaling = Some(super::experiment::bin_task()?.input_scaling());
                 }
                 for (name, v) in [
                     ("bin.path_alpha", bin.path_alpha),
@@ -383,16 +395,18 @@ impl Config {
                     ("bin.goal_noise", bin.goal_noise),
                 ] {
                     if !(v.is_finite() && v >= 0.0) {
-                        bail!("invalid setting `{name}` = {v}: must be a finite number >= 0");
+                        return Err(invalid(format!(
+                            "invalid setting `{name}` = {v}: must be a finite number >= 0"
+                        )));
                     }
                 }
             }
         }
-        if self.experiment != Experiment::ViaPoints && self.via.is_some() {
-            bail!("the `[via]` settings apply to via-points only");
+        if self.experiment != ExperimentKind::ViaPoints && self.via.is_some() {
+            return Err(invalid("the `[via]` settings apply to via-points only"));
         }
-        if self.experiment != Experiment::BinPicking && self.bin.is_some() {
-            bail!("the `[bin]` settings apply to bin-picking only");
+        if self.experiment != ExperimentKind::BinPicking && self.bin.is_some() {
+            return Err(invalid("the `[bin]` settings apply to bin-picking only"));
         }
         self.sigma_task.get_or_insert(0.75 * self.gamma);
         if let (Some(v), true) = (
@@ -403,20 +417,41 @@ impl Config {
             self.elm.input_range = 2.0 / v as f64;
         }
         self.elm_range_default = false;
-        self.check()?;
-        Ok(self)
+        self.check()
     }
 
-    fn check(&self) -> Result<()> {
+    /// σ_tsk as resolved (0.75 γ unless set, Sect. 4).
+    pub fn sigma_task(&self) -> f64 {
+        self.sigma_task.unwrap_or(0.75 * self.gamma)
+    }
+
+    /// The learner these settings select, checked.
+    pub fn learner(&self) -> Result<AnyLearner> {
+        AnyLearner::new(self.learner, &self.elm, &self.llm)
+    }
+
+    /// The resolved settings as TOML.
+    pub fn to_toml(&self) -> Result<String> {
+        toml::to_string(self).map_err(|e| invalid(e.to_string()))
+    }
+}
+
+impl Check for Config {
+    /// Checks resolved settings (see [`Config::resolve`]).
+    fn check_ref(&self) -> Result<()> {
         fn positive(name: &str, v: f64) -> Result<()> {
             if !(v.is_finite() && v > 0.0) {
-                bail!("invalid setting `{name}` = {v}: must be a finite number > 0");
+                return Err(invalid(format!(
+                    "invalid setting `{name}` = {v}: must be a finite number > 0"
+                )));
             }
             Ok(())
         }
         fn at_least_one(name: &str, v: u64) -> Result<()> {
             if v < 1 {
-                bail!("invalid setting `{name}` = {v}: must be an integer >= 1");
+                return Err(invalid(format!(
+                    "invalid setting `{name}` = {v}: must be an integer >= 1"
+                )));
             }
             Ok(())
         }
@@ -431,22 +466,21 @@ impl Config {
         positive("sigma_task", self.sigma_task.unwrap_or(f64::NAN))?;
         // Bin picking has a diagonal noise in `[bin]` and no σ_act.
         let sa = match (self.experiment, self.sigma_act) {
-            (Experiment::BinPicking, None) => 0.0,
+            (ExperimentKind::BinPicking, None) => 0.0,
             (_, s) => s.unwrap_or(f64::NAN),
         };
         if !(sa.is_finite() && sa >= 0.0) {
-            bail!("invalid setting `sigma_act` = {sa}: must be a finite number >= 0");
+            return Err(invalid(format!(
+                "invalid setting `sigma_act` = {sa}: must be a finite number >= 0"
+            )));
         }
-        self.elm.check()?;
-        self.llm.check()?;
+        self.elm.check_ref()?;
+        self.llm.check_ref()?;
         Ok(())
     }
+}
 
-    /// The resolved settings as TOML.
-    pub fn to_toml(&self) -> Result<String> {
-        Ok(toml::to_string(self)?)
-    }
-
+impl Config {
     /// The learner's name as used in folder names and tables.
     pub fn learner_name(&self) -> String {
         self.learner.name().into()
@@ -490,19 +524,22 @@ mod tests {
 
     #[test]
     fn presets_resolve() {
-        let c = Config::preset(Experiment::PlanarArm).resolve().unwrap();
+        let c = Config::preset(ExperimentKind::PlanarArm).resolve().unwrap();
         assert_eq!(c.dof, Some(10));
         assert_eq!(c.sigma_task, Some(0.75 * 0.1));
         assert!((c.sigma_act.unwrap() - 0.2).abs() < 1e-15);
-        let h = Config::preset(Experiment::ArmHeight).resolve().unwrap();
+        let h = Config::preset(ExperimentKind::ArmHeight).resolve().unwrap();
         assert_eq!((h.rollouts, h.gamma, h.sigma_act), (100, 0.2, Some(0.26)));
         assert!(h.direction && !c.direction);
     }
 
     #[test]
     fn toml_overrides_keep_the_rest() {
-        let c =
-            Config::from_toml(Experiment::PlanarArm, "episodes = 5\n[elm]\nhidden = 40\n").unwrap();
+        let c = Config::from_toml(
+            ExperimentKind::PlanarArm,
+            "episodes = 5\n[elm]\nhidden = 40\n",
+        )
+        .unwrap();
         assert_eq!(c.episodes, 5);
         assert_eq!(c.elm.hidden, 40);
         assert_eq!(c.elm.epsilon, 1e-3);
@@ -511,9 +548,9 @@ mod tests {
 
     #[test]
     fn resolved_settings_round_trip() {
-        let c = Config::preset(Experiment::ArmHeight).resolve().unwrap();
-        let back = Config::from_toml(Experiment::ArmHeight, &c.to_toml().unwrap()).unwrap();
-        assert_eq!(back, c);
+        let c = Config::preset(ExperimentKind::ArmHeight).resolve().unwrap();
+        let back = Config::from_toml(ExperimentKind::ArmHeight, &c.to_toml().unwrap()).unwrap();
+        assert_eq!(&back, &*c);
     }
 
     #[test]
@@ -533,7 +570,7 @@ mod tests {
             ("[elm]\nepsilon = 0.0", "elm.epsilon"),
         ];
         for (text, name) in cases {
-            let err = Config::from_toml(Experiment::PlanarArm, text)
+            let err = Config::from_toml(ExperimentKind::PlanarArm, text)
                 .and_then(Config::resolve)
                 .expect_err(text);
             let msg = format!("{err:#}");
@@ -543,7 +580,9 @@ mod tests {
 
     #[test]
     fn bin_picking_preset_and_its_checks() {
-        let c = Config::preset(Experiment::BinPicking).resolve().unwrap();
+        let c = Config::preset(ExperimentKind::BinPicking)
+            .resolve()
+            .unwrap();
         assert_eq!((c.rollouts, c.gamma, c.episodes), (10, 0.02, 5000));
         assert_eq!(c.sigma_act, None);
         let s = c
@@ -553,7 +592,7 @@ mod tests {
             .expect("inputs scaled to the bin");
         assert_eq!(s.half_width, vec![0.15; 3]);
         assert!((s.centre[0] - 0.48).abs() < 1e-12);
-        let back = Config::from_toml(Experiment::BinPicking, &c.to_toml().unwrap()).unwrap();
+        let back = Config::from_toml(ExperimentKind::BinPicking, &c.to_toml().unwrap()).unwrap();
         assert_eq!(back.resolve().unwrap(), c);
         for (text, name) in [
             ("sigma_act = 0.1", "sigma_act"),
@@ -563,12 +602,12 @@ mod tests {
             ("[bin]\npath_alfa = 1.0", "path_alfa"),
             ("dof = 3", "dof"),
         ] {
-            let err = Config::from_toml(Experiment::BinPicking, text)
+            let err = Config::from_toml(ExperimentKind::BinPicking, text)
                 .and_then(Config::resolve)
                 .expect_err(text);
             assert!(format!("{err:#}").contains(name), "`{text}` gave `{err:#}`");
         }
-        let err = Config::from_toml(Experiment::PlanarArm, "[bin]\npath_alpha = 1.0")
+        let err = Config::from_toml(ExperimentKind::PlanarArm, "[bin]\npath_alpha = 1.0")
             .and_then(Config::resolve)
             .unwrap_err();
         assert!(format!("{err:#}").contains("[bin]"), "{err:#}");
@@ -576,14 +615,14 @@ mod tests {
 
     #[test]
     fn rejects_unknown_keys_and_wrong_experiment() {
-        let err = Config::from_toml(Experiment::PlanarArm, "gama = 0.1").unwrap_err();
+        let err = Config::from_toml(ExperimentKind::PlanarArm, "gama = 0.1").unwrap_err();
         assert!(format!("{err:#}").contains("gama"), "{err:#}");
-        let err = Config::from_toml(Experiment::PlanarArm, "[elm]\nhiden = 3").unwrap_err();
+        let err = Config::from_toml(ExperimentKind::PlanarArm, "[elm]\nhiden = 3").unwrap_err();
         assert!(format!("{err:#}").contains("hiden"), "{err:#}");
-        let err =
-            Config::from_toml(Experiment::PlanarArm, "experiment = \"arm-height\"").unwrap_err();
+        let err = Config::from_toml(ExperimentKind::PlanarArm, "experiment = \"arm-height\"")
+            .unwrap_err();
         assert!(format!("{err:#}").contains("arm-height"), "{err:#}");
-        let err = Config::from_toml(Experiment::ArmHeight, "dof = 3")
+        let err = Config::from_toml(ExperimentKind::ArmHeight, "dof = 3")
             .and_then(Config::resolve)
             .unwrap_err();
         assert!(format!("{err:#}").contains("dof"), "{err:#}");

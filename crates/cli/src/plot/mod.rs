@@ -3,84 +3,26 @@
 //! Every figure is written as SVG and PNG. Text uses the DejaVu Sans font embedded in the
 //! binary, so plotting needs no system fonts.
 
-use crate::config::{Config, Experiment, HeightStart};
-use crate::files::read_json;
-use crate::run::Snapshot;
-use crate::scaling::{DofResult, Scaling, Threshold};
-use crate::skill::Skill;
-use crate::trials::Aggregate;
+mod bin;
+mod common;
+
 use anyhow::{Context, Result, anyhow, bail};
+pub use common::{Figure, SERIES, draw_legend, plot_err, save};
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::ValueFormatter;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use skill_babbling::core::{InverseModel, Plant, WorkspaceModel};
+use skill_babbling::experiments::config::{Config, ExperimentKind, HeightStart};
+use skill_babbling::experiments::experiment::{bin_task, via_task};
+use skill_babbling::experiments::files::read_json;
+use skill_babbling::experiments::run::Snapshot;
+use skill_babbling::experiments::scaling::{DofResult, LearnerScaling, Scaling, Threshold};
+use skill_babbling::experiments::skill::Skill;
+use skill_babbling::experiments::trials::{self, Aggregate, experiment_in};
 use skill_babbling::tasks::handwriting::ViaPointTask;
 use skill_babbling::tasks::planar_arm::{ArmHeight, PlanarArm, paper_test_sets};
 use std::path::{Path, PathBuf};
-use std::sync::Once;
-
-/// Colours of the data series, in order (colour-blind safe).
-const SERIES: [RGBColor; 6] = [
-    RGBColor(0, 114, 178),
-    RGBColor(213, 94, 0),
-    RGBColor(0, 158, 115),
-    RGBColor(204, 121, 167),
-    RGBColor(230, 159, 0),
-    RGBColor(86, 180, 233),
-];
-
-/// A figure that can be drawn on any backend.
-pub trait Figure {
-    /// Size in pixels.
-    fn size(&self) -> (u32, u32);
-    /// Draws the figure.
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()>
-    where
-        DB::ErrorType: 'static;
-}
-
-fn register_font() {
-    static FONT: Once = Once::new();
-    FONT.call_once(|| {
-        // The embedded font is valid; a failure here would be a build problem, seen at once.
-        let _ = plotters::style::register_font(
-            "sans-serif",
-            FontStyle::Normal,
-            dejavu::sans::regular(),
-        );
-    });
-}
-
-/// Maps a plotters error (which borrows nothing but is not always `Send`) into anyhow.
-pub fn plot_err<E: std::fmt::Display>(e: E) -> anyhow::Error {
-    anyhow!("drawing failed: {e}")
-}
-
-/// Writes `stem.svg` and `stem.png` (each through a temporary file, then renamed).
-pub fn save(figure: &impl Figure, stem: &Path) -> Result<Vec<PathBuf>> {
-    register_font();
-    let size = figure.size();
-    let svg = stem.with_extension("svg");
-    let png = stem.with_extension("png");
-    let tmp_svg = stem.with_extension("tmp.svg");
-    let tmp_png = stem.with_extension("tmp.png");
-    {
-        let root = SVGBackend::new(&tmp_svg, size).into_drawing_area();
-        root.fill(&WHITE).map_err(plot_err)?;
-        figure.draw(&root)?;
-        root.present().map_err(plot_err)?;
-    }
-    {
-        let root = BitMapBackend::new(&tmp_png, size).into_drawing_area();
-        root.fill(&WHITE).map_err(plot_err)?;
-        figure.draw(&root)?;
-        root.present().map_err(plot_err)?;
-    }
-    std::fs::rename(&tmp_svg, &svg).with_context(|| format!("cannot write {}", svg.display()))?;
-    std::fs::rename(&tmp_png, &png).with_context(|| format!("cannot write {}", png.display()))?;
-    Ok(vec![svg, png])
-}
 
 /// A data series of a band plot: median line with a 25-75 % band, as `(x, median, p25, p75)`.
 pub struct Band {
@@ -255,26 +197,6 @@ pub fn find_aggregates(dirs: &[PathBuf]) -> Result<Vec<(PathBuf, Aggregate)>> {
     Ok(out)
 }
 
-/// Draws the legend of `chart` in the figures' common style (a white box with a grey border).
-pub fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
-    chart: &mut ChartContext<'a, DB, CT>,
-    position: SeriesLabelPosition,
-    font_size: u32,
-) -> Result<()>
-where
-    DB::ErrorType: 'static,
-{
-    chart
-        .configure_series_labels()
-        .label_font(("sans-serif", font_size))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.4))
-        .position(position)
-        .draw()
-        .map_err(plot_err)?;
-    Ok(())
-}
-
 /// Figs. 5/6 for the trials in `dirs`, written to `out`.
 pub fn trial_curves(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>> {
     let aggs = find_aggregates(dirs)?;
@@ -324,7 +246,7 @@ pub fn trial_curves(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>> {
 
 /// Fig. 7 from `scaling.json`: episodes to the two thresholds against the number of joints.
 pub fn scaling_figure(s: &Scaling, out: &Path) -> Result<Vec<PathBuf>> {
-    let band = |l: &crate::scaling::LearnerScaling, pick: &dyn Fn(&DofResult) -> &Threshold| Band {
+    let band = |l: &LearnerScaling, pick: &dyn Fn(&DofResult) -> &Threshold| Band {
         label: l.learner.to_uppercase(),
         points: l
             .dofs
@@ -527,8 +449,7 @@ pub fn plot_all(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>> {
 
 /// Whether `dir` holds a bin-picking run or trials (by its `settings.toml`).
 fn is_bin_run(dir: &Path) -> bool {
-    std::fs::read_to_string(dir.join("settings.toml"))
-        .is_ok_and(|t| t.contains("experiment = \"bin-picking\""))
+    experiment_in(dir).is_ok_and(|k| k == ExperimentKind::BinPicking)
 }
 
 /// Figs. 12-14 for the bin-picking folders among `dirs`: the cell and demonstration, the
@@ -537,9 +458,9 @@ fn is_bin_run(dir: &Path) -> bool {
 pub fn bin_figures(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>> {
     let mut written = Vec::new();
     for dir in dirs.iter().filter(|d| is_bin_run(d)) {
-        let task = crate::task::bin_task()?;
+        let task = bin_task()?;
         if written.is_empty() {
-            written.extend(crate::plot_bin::fig12(&task, out)?);
+            written.extend(bin::fig12(&task, out)?);
         }
         let skill_dir = if dir.join("skill.json").exists() {
             dir.clone()
@@ -548,12 +469,7 @@ pub fn bin_figures(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>> {
         };
         if skill_dir.join("skill.json").exists() {
             let skill = Skill::load(&skill_dir)?;
-            written.extend(crate::plot_bin::fig13(
-                &task,
-                &task.baseline(),
-                &skill.model,
-                out,
-            )?);
+            written.extend(bin::fig13(&task, &task.baseline(), &skill.model, out)?);
         }
         if dir.join("aggregate.json").exists() {
             let agg: Aggregate = read_json(&dir.join("aggregate.json"), "trial aggregate")?;
@@ -561,23 +477,23 @@ pub fn bin_figures(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>> {
             for i in 1..=agg.seeds.len() {
                 let t = dir.join(format!("trial-{i:02}"));
                 trials.push(
-                    crate::trials::evaluations(&t)?
+                    trials::evaluations(&t)?
                         .into_iter()
                         .map(|(e, _)| e)
                         .collect::<Vec<_>>(),
                 );
             }
-            written.extend(crate::plot_bin::fig14(&trials, agg.baseline.as_ref(), out)?);
+            written.extend(bin::fig14(&trials, agg.baseline.as_ref(), out)?);
         } else if dir.join("episodes.jsonl").exists() {
             // One run: its learning curve as a single trial.
-            let evals = crate::trials::evaluations(dir)?;
+            let evals = trials::evaluations(dir)?;
             let baseline: Option<skill_babbling::evaluation::Evaluation> =
                 match dir.join("baseline.json") {
                     p if p.exists() => Some(read_json(&p, "baseline evaluation")?),
                     _ => None,
                 };
             let trial: Vec<_> = evals.into_iter().map(|(e, _)| e).collect();
-            written.extend(crate::plot_bin::fig14(&[trial], baseline.as_ref(), out)?);
+            written.extend(bin::fig14(&[trial], baseline.as_ref(), out)?);
         }
     }
     Ok(written)
@@ -804,9 +720,9 @@ pub fn height_figure(dir: &Path, out: &Path) -> Result<Vec<PathBuf>> {
     let rows = files
         .iter()
         .map(|f| read_json(f, "snapshot"))
-        .collect::<Result<Vec<Snapshot>>>()?;
+        .collect::<skill_babbling::Result<Vec<Snapshot>>>()?;
     let settings = std::fs::read_to_string(dir.join("settings.toml"))?;
-    let config = Config::from_toml(Experiment::ArmHeight, &settings)?;
+    let config = Config::from_toml(ExperimentKind::ArmHeight, &settings)?;
     let start = match config.start {
         Some(HeightStart::NearSingular) => "near-singular",
         _ => "elbow-up",
@@ -824,14 +740,11 @@ pub fn height_figure(dir: &Path, out: &Path) -> Result<Vec<PathBuf>> {
 
 /// The via-point task and learned skill of a via-points run or set of trials in `dir`.
 fn via_run(dir: &Path) -> Result<Option<(Config, ViaPointTask, Option<Skill>)>> {
-    let Ok(text) = std::fs::read_to_string(dir.join("settings.toml")) else {
-        return Ok(None);
-    };
-    if !text.contains("experiment = \"via-points\"") {
+    if !experiment_in(dir).is_ok_and(|k| k == ExperimentKind::ViaPoints) {
         return Ok(None);
     }
-    let config = Config::from_toml(Experiment::ViaPoints, &text)?.resolve()?;
-    let task = crate::task::via_task(config.via.as_ref().expect("resolved via settings"))?;
+    let config = trials::resume_settings(dir, None)?.into_inner();
+    let task = via_task(config.via.as_ref().expect("resolved via settings"))?;
     let skill_dir = if dir.join("skill.json").exists() {
         dir.to_path_buf()
     } else {

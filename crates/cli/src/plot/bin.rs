@@ -2,10 +2,10 @@
 //! tool-point paths of the baseline and of a learned skill to the 64 test targets, and the
 //! learning curves of reaching error and collision-free share.
 //!
-//! Drawn with the conventions of [`crate::plot`]: SVG and PNG through [`save`], the embedded
+//! Drawn with the conventions of the figures module: SVG and PNG through [`save`], the embedded
 //! DejaVu font, metres on the axes of the geometric figures (equal scales on both axes).
 
-use crate::plot::{Figure, draw_legend, plot_err, save};
+use super::common::{Figure, draw_legend, plot_err, save};
 use anyhow::{Result, bail};
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::ValueFormatter;
@@ -13,7 +13,7 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use skill_babbling::core::{InverseModel, Plant};
-use skill_babbling::evaluation::Evaluation;
+use skill_babbling::evaluation::{Evaluation, MetricKey};
 use skill_babbling::metrics::{execute, percentile};
 use skill_babbling::tasks::bin_cell::Cell;
 use skill_babbling::tasks::bin_picking::BinPicking;
@@ -32,8 +32,6 @@ const WALL: RGBColor = RGBColor(110, 110, 110);
 const TABLE: RGBColor = RGBColor(140, 100, 60);
 /// Ceiling.
 const CEILING: RGBColor = RGBColor(60, 60, 60);
-/// Name of the evaluator's rollout metric with the share of collision-free motions.
-const COLLISION_FREE: &str = "collision_free";
 
 /// Outer margin of a geometric panel, in pixels.
 const MARGIN: u32 = 10;
@@ -840,7 +838,7 @@ fn median_error_cm(e: &Evaluation) -> Option<f64> {
 fn collision_free_percent(e: &Evaluation) -> Option<f64> {
     e.sets
         .first()
-        .and_then(|s| s.rollout_metrics.get(COLLISION_FREE))
+        .and_then(|s| s.rollout_metrics.get(&MetricKey::COLLISION_FREE))
         .map(|v| 100.0 * v)
 }
 
@@ -863,7 +861,10 @@ pub fn fig14(
         .flatten()
         .any(|e| collision_free_percent(e).is_some())
     {
-        bail!("the evaluations hold no `{COLLISION_FREE}` rollout metric");
+        bail!(
+            "the evaluations hold no `{}` rollout metric",
+            MetricKey::COLLISION_FREE
+        );
     }
     let n = trials.iter().filter(|t| !t.is_empty()).count();
     let name = trials

@@ -1,20 +1,19 @@
 //! `skill-babbling trials`: independent runs of one experiment, in parallel, with their
 //! statistics (median and quartiles over trials) per evaluation point.
 
-use crate::config::Config;
-use crate::files::{write_atomic, write_json};
-use crate::run::{self, RunOptions};
-use anyhow::{Context, Result, bail};
-use indicatif::{ProgressBar, ProgressStyle};
+use super::config::{Config, ExperimentKind};
+use super::files::{create_dir, read_json, write_atomic, write_json};
+use super::run::{self, RunMonitor, RunOptions};
+use crate::core::Valid;
+use crate::error::{Error, Result};
+use crate::evaluation::Evaluation;
+use crate::learners::LearnerKind;
+use crate::metrics::percentile;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use skill_babbling::evaluation::Evaluation;
-use skill_babbling::metrics::percentile;
 use std::collections::BTreeMap;
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
 
 /// Median and quartiles of one metric over trials.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -74,12 +73,13 @@ pub struct Aggregate {
 }
 
 /// The seed of trial `i` (0-based) for a base seed: consecutive, so that a trial is easy to
-/// rerun on its own with `run --seed`.
-pub fn trial_seed(base: u64, i: usize) -> u64 {
-    base.wrapping_add(i as u64)
+/// rerun on its own with `run --seed`. `None` where the seed would pass `u64::MAX`.
+pub fn trial_seed(base: u64, i: usize) -> Option<u64> {
+    base.checked_add(i as u64)
 }
 
 /// Options of `trials`.
+#[derive(Clone)]
 pub struct TrialsOptions {
     /// Number of trials (≥ 1).
     pub trials: usize,
@@ -91,53 +91,45 @@ pub struct TrialsOptions {
     pub resume: bool,
     /// Overwrite finished trials.
     pub force: bool,
-    /// Set on Ctrl-C.
-    pub stop: Arc<AtomicBool>,
+    /// Progress and interruption, shared by all trials.
+    pub monitor: Option<Arc<dyn RunMonitor>>,
 }
 
-/// Runs the trials of `base` (each with its own seed) and writes their statistics.
-pub fn run_trials(base: &Config, opts: &TrialsOptions) -> Result<Aggregate> {
+/// Runs the trials of `base` (each with its own seed, in parallel) and writes their statistics.
+pub fn run_trials(base: &Valid<Config>, opts: &TrialsOptions) -> Result<Aggregate> {
     if opts.trials == 0 {
-        bail!("invalid option --trials 0: must be at least 1");
+        return Err(Error::setting("trials", 0, "an integer >= 1"));
     }
     if opts.jobs == 0 {
-        bail!("invalid option --jobs 0: must be at least 1");
+        return Err(Error::setting("jobs", 0, "an integer >= 1"));
     }
-    std::fs::create_dir_all(&opts.out)
-        .with_context(|| format!("cannot create {}", opts.out.display()))?;
+    create_dir(&opts.out)?;
     write_atomic(&opts.out.join("settings.toml"), base.to_toml()?.as_bytes())?;
-    let total = opts.trials as u64 * base.episodes;
-    let bar = if std::io::stderr().is_terminal() {
-        let bar = ProgressBar::new(total);
-        bar.set_style(
-            ProgressStyle::with_template(
-                "{elapsed_precise} [{bar:30}] {pos}/{len} episodes ({msg})",
+    let mut configs: Vec<(PathBuf, Valid<Config>)> = Vec::new();
+    for i in 0..opts.trials {
+        let dir = opts.out.join(format!("trial-{:02}", i + 1));
+        let seed = trial_seed(base.seed, i).ok_or_else(|| {
+            Error::setting(
+                "seed",
+                base.seed,
+                format!(
+                    "at most {} for {} trials",
+                    u64::MAX - (opts.trials as u64 - 1),
+                    opts.trials
+                ),
             )
-            .expect("valid template")
-            .progress_chars("=> "),
-        );
-        bar.set_message(format!(
-            "{} trials of {}",
-            opts.trials,
-            base.experiment.name()
-        ));
-        bar
-    } else {
-        ProgressBar::hidden()
-    };
-    let configs: Vec<(PathBuf, Config)> = (0..opts.trials)
-        .map(|i| {
-            let dir = opts.out.join(format!("trial-{:02}", i + 1));
-            let config = Config {
-                seed: trial_seed(base.seed, i),
-                ..base.clone()
-            };
-            (dir, config)
-        })
-        .collect();
+        })?;
+        let config = Config {
+            seed,
+            ..(**base).clone()
+        }
+        .resolve()?;
+        configs.push((dir, config));
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.jobs)
-        .build()?;
+        .build()
+        .map_err(|e| Error::Config(format!("cannot start {} worker threads: {e}", opts.jobs)))?;
     let results: Vec<Result<()>> = pool.install(|| {
         configs
             .par_iter()
@@ -146,16 +138,14 @@ pub fn run_trials(base: &Config, opts: &TrialsOptions) -> Result<Aggregate> {
                     out: dir.clone(),
                     resume: opts.resume && dir.join("checkpoint.json").exists(),
                     force: opts.force,
-                    stop: opts.stop.clone(),
-                    shared_progress: Some(bar.clone()),
+                    monitor: opts.monitor.clone(),
                 };
                 run::run(config.clone(), &run_opts)
                     .map(|_| ())
-                    .with_context(|| format!("trial in {}", dir.display()))
+                    .map_err(|e| Error::Config(format!("trial in {}: {e}", dir.display())))
             })
             .collect()
     });
-    bar.finish_and_clear();
     for r in results {
         r?;
     }
@@ -163,7 +153,7 @@ pub fn run_trials(base: &Config, opts: &TrialsOptions) -> Result<Aggregate> {
     let aggregate = aggregate(
         &dirs,
         configs.iter().map(|(_, c)| c.seed).collect(),
-        base.learner_name(),
+        base.learner.name().into(),
     )?;
     write_json(&opts.out.join("aggregate.json"), &aggregate)?;
     write_atomic(
@@ -173,18 +163,110 @@ pub fn run_trials(base: &Config, opts: &TrialsOptions) -> Result<Aggregate> {
     Ok(aggregate)
 }
 
+/// Trials of `base` for each of `learners`: in `opts.out` itself for one learner, in a
+/// sub-folder per learner (`elm/`, `llm/`) for several, with the shared settings at the top.
+/// On a resume, the learners are those whose folders hold settings.
+pub fn run_trials_by_learner(
+    base: &Valid<Config>,
+    learners: &[LearnerKind],
+    opts: &TrialsOptions,
+) -> Result<Vec<(PathBuf, Aggregate)>> {
+    let mut sets: Vec<(Valid<Config>, PathBuf)> = Vec::new();
+    if opts.resume {
+        for l in LearnerKind::ALL {
+            let sub = opts.out.join(l.name());
+            if sub.join("settings.toml").exists() {
+                sets.push((resume_settings(&sub, None)?, sub));
+            }
+        }
+    } else if learners.len() > 1 {
+        // The shared settings also at the top, so that `--resume` finds the experiment.
+        create_dir(&opts.out)?;
+        write_atomic(&opts.out.join("settings.toml"), base.to_toml()?.as_bytes())?;
+        for &l in learners {
+            let config = Config {
+                learner: l,
+                ..(**base).clone()
+            }
+            .resolve()?;
+            sets.push((config, opts.out.join(l.name())));
+        }
+    }
+    if sets.is_empty() {
+        sets.push((base.clone(), opts.out.clone()));
+    }
+    let mut out = Vec::new();
+    for (config, dir) in sets {
+        let aggregate = run_trials(
+            &config,
+            &TrialsOptions {
+                out: dir.clone(),
+                ..opts.clone()
+            },
+        )?;
+        out.push((dir, aggregate));
+        if opts.monitor.as_ref().is_some_and(|m| m.stop_requested()) {
+            break;
+        }
+    }
+    Ok(out)
+}
+
+/// The experiment of the run or trials folder `dir`, from its `settings.toml`.
+pub fn experiment_in(dir: &Path) -> Result<ExperimentKind> {
+    let path = dir.join("settings.toml");
+    let text = std::fs::read_to_string(&path).map_err(|e| Error::io("cannot read", &path, e))?;
+    kind_of_settings(&path, &text)
+}
+
+fn kind_of_settings(path: &Path, text: &str) -> Result<ExperimentKind> {
+    toml::from_str::<toml::Table>(text)
+        .ok()
+        .and_then(|t| {
+            t.get("experiment")
+                .and_then(|e| e.as_str())
+                .map(String::from)
+        })
+        .ok_or_else(|| Error::file(path, "settings file", "it names no `experiment`"))?
+        .parse()
+}
+
+/// The settings saved in the run folder `dir` by an earlier run, for a resume, with the episode
+/// budget raised to `episodes` if given.
+pub fn resume_settings(dir: &Path, episodes: Option<u64>) -> Result<Valid<Config>> {
+    let path = dir.join("settings.toml");
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| Error::io("cannot resume: cannot read", &path, e))?;
+    let kind = kind_of_settings(&path, &text)?;
+    let mut c =
+        Config::from_toml(kind, &text).map_err(|e| Error::file(&path, "settings file", e))?;
+    if let Some(e) = episodes {
+        c.episodes = e;
+    }
+    c.resolve()
+}
+
 /// The evaluations and prototype counts recorded in a run folder's `episodes.jsonl`.
 pub fn evaluations(dir: &Path) -> Result<Vec<(Evaluation, usize)>> {
     let path = dir.join("episodes.jsonl");
-    let text = std::fs::read_to_string(&path)
-        .with_context(|| format!("cannot read {}", path.display()))?;
+    let text = std::fs::read_to_string(&path).map_err(|e| Error::io("cannot read", &path, e))?;
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate() {
-        let v: serde_json::Value = serde_json::from_str(line)
-            .with_context(|| format!("{} line {}: not JSON", path.display(), i + 1))?;
+        let v: serde_json::Value = serde_json::from_str(line).map_err(|e| {
+            Error::file(
+                &path,
+                "episode log",
+                format!("line {}: not JSON: {e}", i + 1),
+            )
+        })?;
         if let Some(ev) = v.get("evaluation") {
-            let ev: Evaluation = serde_json::from_value(ev.clone())
-                .with_context(|| format!("{} line {}: bad evaluation", path.display(), i + 1))?;
+            let ev: Evaluation = serde_json::from_value(ev.clone()).map_err(|e| {
+                Error::file(
+                    &path,
+                    "episode log",
+                    format!("line {}: bad evaluation: {e}", i + 1),
+                )
+            })?;
             let protos = v["prototypes"].as_u64().unwrap_or(0) as usize;
             out.push((ev, protos));
         }
@@ -227,7 +309,7 @@ pub fn aggregate(dirs: &[PathBuf], seeds: Vec<u64>, learner: String) -> Result<A
         })
         .collect();
     let baseline = match dirs.first().map(|d| d.join("baseline.json")) {
-        Some(path) if path.exists() => Some(crate::files::read_json(&path, "baseline evaluation")?),
+        Some(path) if path.exists() => Some(read_json(&path, "baseline evaluation")?),
         _ => None,
     };
     Ok(Aggregate {
@@ -251,60 +333,4 @@ pub fn aggregate_csv(a: &Aggregate) -> String {
         }
     }
     s
-}
-
-/// Prints the last evaluation point for a person.
-pub fn print_aggregate(a: &Aggregate, out: &Path) {
-    println!(
-        "{} trials ({}), seeds {:?}",
-        a.seeds.len(),
-        a.learner,
-        a.seeds
-    );
-    if let Some(p) = a.points.last() {
-        println!(
-            "  at episode {} (median [25 %, 75 %] over trials):",
-            p.episode
-        );
-        for (name, v) in &p.metrics {
-            if name.ends_with(".collision_free") {
-                println!(
-                    "    {name:<22} {:.1} % [{:.1}, {:.1}], worst trial {:.1} %",
-                    100.0 * v.median,
-                    100.0 * v.p25,
-                    100.0 * v.p75,
-                    100.0 * v.min
-                );
-            } else if name.ends_with(".median")
-                || name.ends_with(".mean")
-                || name.contains("coverage")
-                || name == "prototypes"
-            {
-                let (scale, unit) = if name == "prototypes" || name.contains("coverage") {
-                    (1.0, "")
-                } else {
-                    (100.0, " cm")
-                };
-                println!(
-                    "    {name:<22} {:.2}{unit} [{:.2}, {:.2}]",
-                    scale * v.median,
-                    scale * v.p25,
-                    scale * v.p75
-                );
-            }
-        }
-    }
-    if let Some(b) = &a.baseline {
-        for s in &b.sets {
-            let free = s.rollout_metrics.get("collision_free");
-            println!(
-                "  baseline on {}: median error {:.2} cm{}",
-                s.name,
-                100.0 * s.error.median,
-                free.map(|f| format!(", collision-free {:.1} %", 100.0 * f))
-                    .unwrap_or_default()
-            );
-        }
-    }
-    println!("  results in {}", out.display());
 }

@@ -1,16 +1,15 @@
 //! The saved skill (`skill.json`): the learned inverse and workspace models with the settings
-//! they were learned with, and `skill-babbling query` on it.
+//! they were learned with, and queries on it.
 
-use crate::config::Config;
-use crate::config::Experiment;
-use crate::files::{read_json, write_json};
-use crate::learner::Model;
-use crate::task::Task;
-use anyhow::{Context, Result, bail};
+use super::config::{Config, ExperimentKind};
+use super::experiment::{bin_task, plant_of};
+use super::files::{read_json, write_json};
+use crate::core::{InverseModel, Prototypes, Rows, WorkspaceModel, predict_clipped};
+use crate::error::{Error, Result};
+use crate::learners::AnyModel;
+use crate::metrics::{execute, outcome_error};
+use crate::tasks::kuka;
 use serde::{Deserialize, Serialize};
-use skill_babbling::core::{InverseModel, Prototypes, WorkspaceModel};
-use skill_babbling::metrics::{execute, outcome_error};
-use skill_babbling::tasks::kuka;
 use std::path::Path;
 
 const FORMAT: &str = "skill-babbling/skill";
@@ -24,13 +23,13 @@ pub struct Skill {
     /// The settings of the run that learned it.
     pub settings: Config,
     /// The inverse model `g`.
-    pub model: Model,
+    pub model: AnyModel,
     /// The explored workspace.
     pub workspace: Prototypes,
 }
 
 /// The answer to one query.
-#[derive(Serialize)]
+#[derive(Clone, Debug, Serialize)]
 pub struct Answer {
     /// The asked target.
     pub target: Vec<f64>,
@@ -52,7 +51,7 @@ pub struct Answer {
 }
 
 /// The answer to `query --posture` (bin picking).
-#[derive(Serialize)]
+#[derive(Clone, Debug, Serialize)]
 pub struct PostureAnswer {
     /// The joint angles, radians.
     pub posture: Vec<f64>,
@@ -68,7 +67,7 @@ pub struct PostureAnswer {
 
 impl Skill {
     /// Packs learned models with their settings.
-    pub fn new(settings: &Config, model: Model, workspace: Prototypes) -> Skill {
+    pub fn new(settings: &Config, model: AnyModel, workspace: Prototypes) -> Skill {
         Skill {
             format: FORMAT.into(),
             version: VERSION,
@@ -83,61 +82,95 @@ impl Skill {
         write_json(path, self)
     }
 
-    /// Loads the skill saved in the run folder `dir`, checking that it is one.
+    /// Loads the skill saved in the run folder `dir` (or the skill file `dir` itself),
+    /// checking that it is one and that its models fit its task.
     pub fn load(dir: &Path) -> Result<Skill> {
-        let path = dir.join("skill.json");
+        let path = if dir.is_dir() {
+            dir.join("skill.json")
+        } else {
+            dir.to_path_buf()
+        };
         if !path.exists() {
-            bail!(
+            return Err(Error::Config(format!(
                 "no saved skill at {}: run `skill-babbling run <experiment> --out {}` first",
                 path.display(),
                 dir.display()
-            );
+            )));
         }
         let skill: Skill = read_json(&path, "skill file")?;
         if skill.format != FORMAT || skill.version != VERSION {
-            bail!(
-                "{} is a `{}` v{} file, expected `{FORMAT}` v{VERSION}",
-                path.display(),
-                skill.format,
-                skill.version
-            );
+            return Err(Error::file(
+                &path,
+                "skill file",
+                format!(
+                    "a `{}` v{} file, expected `{FORMAT}` v{VERSION}",
+                    skill.format, skill.version
+                ),
+            ));
         }
-        skill
-            .model
-            .validate()
-            .and_then(|_| skill.workspace.validate())
-            .with_context(|| format!("{} is corrupt", path.display()))?;
+        let corrupt = |e: Error| Error::file(&path, "skill file", format!("it is corrupt: {e}"));
+        skill.model.check().map_err(corrupt)?;
+        skill.workspace.check().map_err(corrupt)?;
+        if skill.workspace.is_empty() {
+            return Err(corrupt(Error::IncompatibleState(
+                "its workspace model holds no prototype".into(),
+            )));
+        }
         let (m, n) = (skill.model.input_dim(), skill.model.output_dim());
-        let plant = Task::plant(&skill.settings)
-            .context("the skill's settings do not describe a valid task")?;
+        let plant = plant_of(&skill.settings).map_err(|e| {
+            Error::file(
+                &path,
+                "skill file",
+                format!("its settings describe no valid task: {e}"),
+            )
+        })?;
         if plant.outcome_dim() != m || plant.action_dim() != n || skill.workspace.dim() != m {
-            bail!(
-                "{} is corrupt: its models do not fit its task",
-                path.display()
-            );
+            return Err(corrupt(Error::IncompatibleState(
+                "its models do not fit its task".into(),
+            )));
         }
         Ok(skill)
+    }
+
+    /// The actions for every row of `targets` (K × M): `g(x)` clipped to the plant's bounds,
+    /// K × N.
+    pub fn predict(&self, targets: &Rows) -> Result<Rows> {
+        let plant = plant_of(&self.settings)?;
+        predict_clipped(&self.model, plant.action_bounds(), targets)
+    }
+
+    /// For every row of `targets` (K × M), whether it lies inside the explored workspace
+    /// (within γ of a prototype).
+    pub fn inside(&self, targets: &Rows) -> Result<Vec<bool>> {
+        if targets.cols() != self.workspace.dim() {
+            return Err(Error::dimension(
+                "targets (columns)",
+                self.workspace.dim(),
+                targets.cols(),
+            ));
+        }
+        Ok(targets.iter().map(|x| self.workspace.contains(x)).collect())
     }
 
     /// Asks the skill for `target`: the action, what it reaches, and whether the target was explored.
     pub fn query(&self, target: &[f64]) -> Result<Answer> {
         let m = self.model.input_dim();
         if target.len() != m {
-            bail!(
+            return Err(Error::Config(format!(
                 "the target has {} value(s), but this {} skill takes {m} (comma-separated)",
                 target.len(),
                 self.settings.experiment.name()
-            );
+            )));
         }
         if let Some(v) = target.iter().find(|v| !v.is_finite()) {
-            bail!("the target contains {v}: only finite numbers are allowed");
+            return Err(Error::setting("target", v, "finite numbers only"));
         }
-        let plant = Task::plant(&self.settings)?;
+        let plant = plant_of(&self.settings)?;
         let mut action = vec![0.0; plant.action_dim()];
         let rollout = execute(&*plant, &self.model, target, &mut action);
         let (reached, feasible) = (rollout.outcome, rollout.feasible);
         // The same error as the evaluation: per via point (16) for via-point skills, else (8).
-        let point_dim = (self.settings.experiment == Experiment::ViaPoints).then_some(2);
+        let point_dim = self.point_dim()?;
         let error = outcome_error(&reached, target, point_dim);
         Ok(Answer {
             target: target.to_vec(),
@@ -151,17 +184,29 @@ impl Skill {
         })
     }
 
+    /// The point dimension of the skill's test sets: the error of a via-point skill is per via
+    /// point (16), that of the others over the whole outcome (8).
+    fn point_dim(&self) -> Result<Option<usize>> {
+        Ok(match self.settings.experiment {
+            ExperimentKind::ViaPoints => {
+                let via = self.settings.via.clone().unwrap_or_default();
+                super::experiment::via_task(&via)?.test_set().point_dim
+            }
+            _ => None,
+        })
+    }
+
     /// Where the bin-picking robot's tool is at posture `q`, and whether it collides. A joint
     /// vector of the wrong length, non-finite or outside the joint ranges is an error.
     pub fn posture(&self, q: &[f64]) -> Result<PostureAnswer> {
-        if self.settings.experiment != Experiment::BinPicking {
-            bail!(
-                "--posture applies to bin-picking skills; this is a {} skill (use --target)",
+        if self.settings.experiment != ExperimentKind::BinPicking {
+            return Err(Error::Config(format!(
+                "a posture query applies to bin-picking skills; this is a {} skill (query a target)",
                 self.settings.experiment.name()
-            );
+            )));
         }
         kuka::check_posture(q)?;
-        let task = crate::task::bin_task()?;
+        let task = bin_task()?;
         let frames = task.robot().frames(q)?;
         let tool = frames[frames.len() - 1];
         Ok(PostureAnswer {
@@ -172,65 +217,4 @@ impl Skill {
             in_bin: task.cell().in_bin(tool),
         })
     }
-}
-
-/// Parses comma-separated numbers given to `flag`, e.g. `--target 0.5,0.3`.
-pub fn parse_values(flag: &str, text: &str) -> Result<Vec<f64>> {
-    text.split(',')
-        .map(|s| {
-            s.trim().parse::<f64>().map_err(|_| {
-                anyhow::anyhow!(
-                    "{flag} `{text}`: `{}` is not a number (expected comma-separated numbers, \
-                     e.g. 0.5,0.3)",
-                    s.trim()
-                )
-            })
-        })
-        .collect()
-}
-
-fn fmt(v: &[f64]) -> String {
-    v.iter()
-        .map(|x| format!("{x:.4}"))
-        .collect::<Vec<_>>()
-        .join(", ")
-}
-
-/// Prints an answer for a person.
-pub fn print_answer(a: &Answer) {
-    println!("target     ({})", fmt(&a.target));
-    println!("action     ({})", fmt(&a.action));
-    println!("reached    ({})  error {:.4}", fmt(&a.reached), a.error);
-    println!(
-        "workspace  {} (nearest prototype {:.4} away, γ = {})",
-        if a.inside_workspace {
-            "inside the explored workspace"
-        } else {
-            "OUTSIDE the explored workspace: expect a large error"
-        },
-        a.nearest_prototype,
-        a.gamma
-    );
-    if !a.feasible {
-        println!("motion     COLLIDES or leaves the joint ranges");
-    }
-}
-
-/// Prints a posture check for a person.
-pub fn print_posture(a: &PostureAnswer) {
-    println!("posture    ({})", fmt(&a.posture));
-    println!(
-        "tool point ({}){}",
-        fmt(&a.tool_point),
-        if a.in_bin { "  inside the bin" } else { "" }
-    );
-    println!(
-        "clearance  {:.4} m: {}",
-        a.clearance,
-        if a.collision_free {
-            "collision-free"
-        } else {
-            "COLLIDES with the cell"
-        }
-    );
 }

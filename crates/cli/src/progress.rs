@@ -1,0 +1,104 @@
+//! The progress bar and Ctrl-C: a [`RunMonitor`] for the library's runs.
+
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use skill_babbling::core::EpisodeReport;
+use skill_babbling::evaluation::{Evaluation, MetricKey};
+use skill_babbling::experiments::RunMonitor;
+use std::io::IsTerminal;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// A progress bar on stderr (hidden when it is not a terminal) and the Ctrl-C flag.
+pub struct Progress {
+    bar: ProgressBar,
+    /// One bar for several runs (trials): it counts episodes and shows no run's details.
+    shared: bool,
+    stop: Arc<AtomicBool>,
+}
+
+impl Progress {
+    /// The bar of one run.
+    pub fn for_run() -> Result<Self> {
+        Progress::new(
+            0,
+            "{elapsed_precise} [{bar:30}] {pos}/{len} episodes  {msg}",
+            false,
+        )
+    }
+
+    /// One bar for `total` episodes of several runs, labelled `what`.
+    pub fn for_trials(total: u64, what: String) -> Result<Self> {
+        let p = Progress::new(
+            total,
+            "{elapsed_precise} [{bar:30}] {pos}/{len} episodes ({msg})",
+            true,
+        )?;
+        p.bar.set_message(what);
+        Ok(p)
+    }
+
+    fn new(total: u64, template: &str, shared: bool) -> Result<Self> {
+        let stop = Arc::new(AtomicBool::new(false));
+        let flag = stop.clone();
+        ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
+            .context("cannot install the Ctrl-C handler")?;
+        let bar = if std::io::stderr().is_terminal() {
+            let bar = ProgressBar::new(total);
+            bar.set_style(
+                ProgressStyle::with_template(template)
+                    .context("progress bar template")?
+                    .progress_chars("=> "),
+            );
+            bar
+        } else {
+            ProgressBar::hidden()
+        };
+        Ok(Progress { bar, shared, stop })
+    }
+
+    /// Clears the bar.
+    pub fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}
+
+impl RunMonitor for Progress {
+    fn start(&self, episode: u64, budget: u64) {
+        if self.shared {
+            self.bar.inc(episode);
+        } else {
+            self.bar.set_length(budget);
+            self.bar.set_position(episode);
+        }
+    }
+
+    fn episode(&self, report: &EpisodeReport, evaluation: Option<&Evaluation>) {
+        if self.shared {
+            self.bar.inc(1);
+            return;
+        }
+        self.bar.set_position(report.episode);
+        let err = evaluation
+            .and_then(|e| e.sets.first())
+            .map(|s| {
+                let free = s
+                    .rollout_metrics
+                    .get(&MetricKey::COLLISION_FREE)
+                    .map(|f| format!("  collision-free {:.0} %", 100.0 * f))
+                    .unwrap_or_default();
+                format!(
+                    "  median error {:.2} cm ({}){free}",
+                    100.0 * s.error.median,
+                    s.name
+                )
+            })
+            .unwrap_or_default();
+        self.bar
+            .set_message(format!("prototypes {}{err}", report.prototypes));
+    }
+
+    fn stop_requested(&self) -> bool {
+        self.stop.load(Ordering::Relaxed)
+    }
+}

@@ -1,0 +1,48 @@
+//! Checked parameters: settings are checked once into [`Valid`] settings, and only valid
+//! settings construct a learner or a babbler (as linfa's `ParamGuard` does).
+
+use crate::error::Result;
+use serde::{Deserialize, Deserializer, Serialize};
+use std::ops::Deref;
+
+/// Settings that can be checked against their allowed ranges.
+pub trait Check: Sized {
+    /// Checks every setting, naming the first one out of range.
+    fn check_ref(&self) -> Result<()>;
+
+    /// Checks the settings and wraps them as [`Valid`], the only form components accept.
+    fn check(self) -> Result<Valid<Self>> {
+        self.check_ref()?;
+        Ok(Valid(self))
+    }
+}
+
+/// Settings that passed [`Check::check`]; read them through `Deref`.
+///
+/// Deserialising a `Valid<P>` checks the settings again, so a file cannot smuggle in a value
+/// that the constructor would have refused.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(transparent)]
+pub struct Valid<P>(P);
+
+impl<P> Valid<P> {
+    /// The checked settings, unwrapped (to change them and check again).
+    pub fn into_inner(self) -> P {
+        self.0
+    }
+}
+
+impl<P> Deref for Valid<P> {
+    type Target = P;
+    fn deref(&self) -> &P {
+        &self.0
+    }
+}
+
+impl<'de, P: Deserialize<'de> + Check> Deserialize<'de> for Valid<P> {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        P::deserialize(deserializer)?
+            .check()
+            .map_err(serde::de::Error::custom)
+    }
+}

@@ -1,0 +1,20 @@
+//! The paper's experiments as library values, and everything a run writes: the typed, checked
+//! [`Config`] with the paper's presets, the assembled [`Experiment`], the run folder with its
+//! observers ([`run::run`]), trials and their aggregation, the scaling study, and saved skills.
+//!
+//! The command-line tool and the Python package are thin shells over these calls, so both
+//! give identical numbers.
+
+pub mod config;
+pub mod experiment;
+pub mod files;
+pub mod run;
+pub mod scaling;
+pub mod skill;
+pub mod trials;
+
+pub use config::{BinSettings, Config, ExperimentKind, HeightStart, MAX_DOF, ViaSettings};
+pub use experiment::Experiment;
+pub use run::{RunMonitor, RunOptions, Summary, run};
+pub use skill::Skill;
+pub use trials::{Aggregate, Spread, TrialsOptions, run_trials, run_trials_by_learner};

@@ -1,0 +1,416 @@
+//! A run folder: one experiment run (or resumed) with its settings, episode log, checkpoints,
+//! snapshots, summary and saved skill, each written by its own observer.
+
+use super::config::{Config, ExperimentKind};
+use super::experiment::Experiment;
+use super::files::{create_dir, read_json, write_atomic, write_json};
+use super::skill::Skill;
+use crate::core::{
+    BabblerState, Control, EpisodeReport, Frequency, Observer, Observers, Prototypes, StopReason,
+    StopRule, Valid, WorkspaceModel,
+};
+use crate::error::{Error, Result};
+use crate::evaluation::{Evaluation, EvaluationLog};
+use crate::learners::{AnyModel, Babbler};
+use crate::metrics::{ErrorStats, error_stats};
+use serde::{Deserialize, Serialize};
+use std::fs::File;
+use std::io::{BufRead, BufReader, BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+/// Watches runs from outside the library (a progress bar, a notebook widget) and may ask them
+/// to stop. Shared by the trials of a study, so it takes `&self`.
+pub trait RunMonitor: Send + Sync {
+    /// A run starts at `episode` (0, or where a resumed run stands) of `budget` episodes.
+    fn start(&self, _episode: u64, _budget: u64) {}
+    /// An episode ended; `evaluation` is the latest evaluation of the run.
+    fn episode(&self, _report: &EpisodeReport, _evaluation: Option<&Evaluation>) {}
+    /// Whether the user asked to stop (the run stops after the current episode, checkpointed).
+    fn stop_requested(&self) -> bool {
+        false
+    }
+}
+
+/// How to run: where, and whether to continue or overwrite.
+#[derive(Clone, Default)]
+pub struct RunOptions {
+    /// Output folder.
+    pub out: PathBuf,
+    /// Continue the run in `out` from its last checkpoint.
+    pub resume: bool,
+    /// Overwrite a finished run in `out`.
+    pub force: bool,
+    /// Progress and interruption, if anyone watches.
+    pub monitor: Option<Arc<dyn RunMonitor>>,
+}
+
+/// What `checkpoint.json` holds: enough to continue exactly where the run stopped.
+#[derive(Serialize, Deserialize)]
+pub struct Checkpoint {
+    /// The babbler's state (including an episode asked but not told).
+    pub state: BabblerState<AnyModel, Prototypes>,
+    /// The evaluations so far.
+    pub evaluations: Vec<Evaluation>,
+    /// Time of the algorithm per episode so far, in microseconds.
+    pub elapsed_us: Vec<f64>,
+}
+
+/// `summary.json`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Summary {
+    /// The experiment.
+    pub experiment: ExperimentKind,
+    /// The run's seed.
+    pub seed: u64,
+    /// Episodes run.
+    pub episodes: u64,
+    /// Why the run ended.
+    pub stop_reason: StopReason,
+    /// Prototypes in the workspace model at the end.
+    pub prototypes: usize,
+    /// Learner and RLS rule that ran.
+    pub learner: String,
+    /// The last evaluation (reaching errors in metres per test set).
+    pub final_evaluation: Option<Evaluation>,
+    /// The same evaluation of the task's fixed baseline, where it has one (bin picking: the
+    /// demonstration's DMP with an IK goal).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub baseline_evaluation: Option<Evaluation>,
+    /// Time per episode of the algorithm and the plant (evaluation and output excluded),
+    /// microseconds.
+    pub time_per_episode_us: Option<ErrorStats>,
+    /// Sum of that time over all episodes, seconds.
+    pub algorithm_seconds: f64,
+}
+
+/// A file of `snapshots/`: the models after one episode and that episode's exploration.
+#[derive(Serialize, Deserialize)]
+pub struct Snapshot {
+    /// Episodes run.
+    pub episode: u64,
+    /// The demonstration `y_ini`.
+    pub initial_action: Vec<f64>,
+    /// The seed prototype of this episode.
+    pub seed: Vec<f64>,
+    /// The executed actions of this episode's rollouts.
+    pub actions: Vec<Vec<f64>>,
+    /// Their outcomes.
+    pub outcomes: Vec<Vec<f64>>,
+    /// The inverse model after the episode.
+    pub model: AnyModel,
+    /// The workspace model after the episode.
+    pub workspace: Prototypes,
+}
+
+/// Time per episode, in microseconds, shared by the observers that record and save it.
+type Timings = Arc<Mutex<Vec<f64>>>;
+
+fn read_timings(t: &Timings) -> Vec<f64> {
+    t.lock().unwrap_or_else(|e| e.into_inner()).clone()
+}
+
+/// Runs (or resumes) the experiment of `config` into `opts.out`.
+pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
+    let out = &opts.out;
+    let checkpoint_path = out.join("checkpoint.json");
+    if !opts.resume
+        && !opts.force
+        && (checkpoint_path.exists() || out.join("summary.json").exists())
+    {
+        return Err(Error::Config(format!(
+            "{} already holds a run: continue it with `--resume`, or overwrite it with `--force`",
+            out.display()
+        )));
+    }
+    create_dir(out)?;
+    write_atomic(&out.join("settings.toml"), config.to_toml()?.as_bytes())?;
+
+    let experiment = Experiment::new(config.clone())?;
+    let mut babbler = experiment.babbler()?;
+    let mut evaluator = experiment.evaluator()?;
+    let baseline_evaluation = experiment.evaluate_baseline()?;
+    if let Some(b) = &baseline_evaluation {
+        write_json(&out.join("baseline.json"), b)?;
+    }
+    let timings: Timings = Arc::default();
+    let log_path = out.join("episodes.jsonl");
+    if opts.resume {
+        let ckpt: Checkpoint = read_json(&checkpoint_path, "checkpoint")?;
+        let episode = ckpt.state.episode;
+        babbler.restore(ckpt.state)?;
+        evaluator.restore(ckpt.evaluations, episode);
+        *timings.lock().unwrap_or_else(|e| e.into_inner()) = ckpt.elapsed_us;
+        truncate_log(&log_path, episode)?;
+    } else if log_path.exists() {
+        std::fs::remove_file(&log_path).map_err(|e| Error::io("cannot remove", &log_path, e))?;
+    }
+    let evaluations = evaluator.history().clone();
+    let eval_frequency = evaluator.frequency();
+    let c = &*config;
+    let mut log = EpisodeLog::open(&log_path, evaluations.clone(), timings.clone())?
+        .flush_every(c.checkpoint_every);
+    let mut checkpoints = Checkpointer {
+        path: checkpoint_path,
+        evaluations: evaluations.clone(),
+        timings: timings.clone(),
+    };
+    let mut observers = Observers::new()
+        .with(&mut evaluator, eval_frequency)
+        .with(&mut log, Frequency::Always);
+    if !c.snapshots.is_empty() {
+        observers.push(
+            Snapshots {
+                dir: out.join("snapshots"),
+                episodes: c.snapshots.clone(),
+            },
+            Frequency::Always,
+        );
+    }
+    observers.push(&mut checkpoints, Frequency::Every(c.checkpoint_every));
+    if let Some(monitor) = &opts.monitor {
+        monitor.start(babbler.episode(), c.episodes);
+        observers.push(
+            Monitor {
+                monitor: monitor.clone(),
+                evaluations: evaluations.clone(),
+            },
+            Frequency::Always,
+        );
+    }
+    let stop = StopRule {
+        max_episodes: Some(c.episodes),
+        patience: c.patience,
+    };
+    let reason = babbler.run(&**experiment.plant(), &stop, &mut observers)?;
+    drop(observers);
+    log.flush()?;
+    checkpoints.save(&babbler)?;
+
+    Skill::new(c, babbler.model().clone(), babbler.workspace().clone())
+        .save(&out.join("skill.json"))?;
+    let elapsed_us = read_timings(&timings);
+    let summary = Summary {
+        experiment: c.experiment,
+        seed: c.seed,
+        episodes: babbler.episode(),
+        stop_reason: reason,
+        prototypes: babbler.workspace().len(),
+        learner: experiment.learner().describe(),
+        final_evaluation: evaluations.latest(),
+        baseline_evaluation,
+        time_per_episode_us: error_stats(&elapsed_us),
+        algorithm_seconds: elapsed_us.iter().sum::<f64>() * 1e-6,
+    };
+    write_json(&out.join("summary.json"), &summary)?;
+    Ok(summary)
+}
+
+/// Drops the log lines of episodes after the checkpoint, which the resumed run repeats.
+fn truncate_log(path: &Path, episode: u64) -> Result<()> {
+    if !path.exists() {
+        return Ok(());
+    }
+    let file = File::open(path).map_err(|e| Error::io("cannot read", path, e))?;
+    let mut kept = Vec::new();
+    for line in BufReader::new(file).lines() {
+        let line = line.map_err(|e| Error::io("cannot read", path, e))?;
+        let rec: serde_json::Value = serde_json::from_str(&line)
+            .map_err(|e| Error::file(path, "episode log", format!("corrupt line: {e}")))?;
+        if rec["episode"].as_u64().is_some_and(|e| e <= episode) {
+            kept.extend_from_slice(line.as_bytes());
+            kept.push(b'\n');
+        }
+    }
+    write_atomic(path, &kept)
+}
+
+/// One line of `episodes.jsonl`.
+#[derive(Serialize)]
+struct EpisodeLine<'a> {
+    episode: u64,
+    seed_index: Option<usize>,
+    prototypes: usize,
+    added: usize,
+    learned: usize,
+    invalid: usize,
+    weight_max: Option<f64>,
+    weight_mean: Option<f64>,
+    elapsed_us: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    evaluation: Option<&'a Evaluation>,
+}
+
+fn observer_error(e: Error) -> Error {
+    Error::Observer(Box::new(e))
+}
+
+/// Appends one line per episode to `episodes.jsonl`, with the evaluation made at that episode,
+/// and records the time per episode.
+pub struct EpisodeLog {
+    path: PathBuf,
+    writer: BufWriter<File>,
+    evaluations: EvaluationLog,
+    timings: Timings,
+    flush_every: u64,
+}
+
+impl EpisodeLog {
+    fn open(path: &Path, evaluations: EvaluationLog, timings: Timings) -> Result<Self> {
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(path)
+            .map_err(|e| Error::io("cannot open", path, e))?;
+        Ok(EpisodeLog {
+            path: path.to_path_buf(),
+            writer: BufWriter::new(file),
+            evaluations,
+            timings,
+            flush_every: 1,
+        })
+    }
+
+    /// Flushes the log every `n` episodes (before a checkpoint of the same period is taken).
+    fn flush_every(mut self, n: u64) -> Self {
+        self.flush_every = n.max(1);
+        self
+    }
+
+    fn write_line(&mut self, line: &EpisodeLine<'_>) -> Result<()> {
+        let io = |e: std::io::Error| Error::io("cannot write", &self.path, e);
+        serde_json::to_writer(&mut self.writer, line).map_err(|e| io(e.into()))?;
+        self.writer.write_all(b"\n").map_err(io)
+    }
+
+    fn flush(&mut self) -> Result<()> {
+        self.writer
+            .flush()
+            .map_err(|e| Error::io("cannot write", &self.path, e))
+    }
+}
+
+impl Observer<Babbler> for EpisodeLog {
+    fn start(&mut self, babbler: &Babbler) -> Result<()> {
+        if babbler.episode() == 0 {
+            if let Some(ev) = self.evaluations.at(0) {
+                self.write_line(&EpisodeLine {
+                    episode: 0,
+                    seed_index: None,
+                    prototypes: babbler.workspace().len(),
+                    added: 0,
+                    learned: 0,
+                    invalid: 0,
+                    weight_max: None,
+                    weight_mean: None,
+                    elapsed_us: None,
+                    evaluation: Some(&ev),
+                })
+                .map_err(observer_error)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn episode(&mut self, _babbler: &Babbler, report: &EpisodeReport) -> Result<Control> {
+        let us = (report.elapsed + report.plant_elapsed.unwrap_or_default()).as_secs_f64() * 1e6;
+        self.timings
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .push(us);
+        let ev = self.evaluations.at(report.episode);
+        let r = report.weights.len() as f64;
+        self.write_line(&EpisodeLine {
+            episode: report.episode,
+            seed_index: Some(report.seed_index),
+            prototypes: report.prototypes,
+            added: report.added.len(),
+            learned: report.learned,
+            invalid: report.invalid,
+            weight_max: Some(report.weights.iter().copied().fold(0.0, f64::max)),
+            weight_mean: Some(report.weights.iter().sum::<f64>() / r),
+            elapsed_us: Some(us),
+            evaluation: ev.as_ref(),
+        })
+        .map_err(observer_error)?;
+        if report.episode % self.flush_every == 0 {
+            self.flush().map_err(observer_error)?;
+        }
+        Ok(Control::Continue)
+    }
+
+    fn finish(&mut self, _babbler: &Babbler, _reason: StopReason) -> Result<()> {
+        self.flush().map_err(observer_error)
+    }
+}
+
+/// Writes `checkpoint.json` (register it with the checkpoint period).
+pub struct Checkpointer {
+    path: PathBuf,
+    evaluations: EvaluationLog,
+    timings: Timings,
+}
+
+impl Checkpointer {
+    fn save(&self, babbler: &Babbler) -> Result<()> {
+        let ckpt = Checkpoint {
+            state: babbler.state(),
+            evaluations: self.evaluations.all(),
+            elapsed_us: read_timings(&self.timings),
+        };
+        let text =
+            serde_json::to_vec(&ckpt).map_err(|e| Error::file(&self.path, "checkpoint", e))?;
+        write_atomic(&self.path, &text)
+    }
+}
+
+impl Observer<Babbler> for Checkpointer {
+    fn episode(&mut self, babbler: &Babbler, _report: &EpisodeReport) -> Result<Control> {
+        self.save(babbler).map_err(observer_error)?;
+        Ok(Control::Continue)
+    }
+}
+
+/// Saves the models and the episode's exploration after chosen episodes, in `snapshots/`.
+struct Snapshots {
+    dir: PathBuf,
+    episodes: Vec<u64>,
+}
+
+impl Observer<Babbler> for Snapshots {
+    fn episode(&mut self, babbler: &Babbler, report: &EpisodeReport) -> Result<Control> {
+        if self.episodes.contains(&report.episode) {
+            let snap = Snapshot {
+                episode: report.episode,
+                initial_action: babbler.initial_action().to_vec(),
+                seed: report.seed.clone(),
+                actions: report.actions.to_vecs(),
+                outcomes: report.rollouts.iter().map(|r| r.outcome.clone()).collect(),
+                model: babbler.model().clone(),
+                workspace: babbler.workspace().clone(),
+            };
+            create_dir(&self.dir).map_err(observer_error)?;
+            let path = self.dir.join(format!("episode-{:05}.json", report.episode));
+            write_json(&path, &snap).map_err(observer_error)?;
+        }
+        Ok(Control::Continue)
+    }
+}
+
+/// Reports to a [`RunMonitor`] and stops the run when it asks.
+struct Monitor {
+    monitor: Arc<dyn RunMonitor>,
+    evaluations: EvaluationLog,
+}
+
+impl Observer<Babbler> for Monitor {
+    fn episode(&mut self, _babbler: &Babbler, report: &EpisodeReport) -> Result<Control> {
+        self.monitor
+            .episode(report, self.evaluations.latest().as_ref());
+        Ok(if self.monitor.stop_requested() {
+            Control::Stop
+        } else {
+            Control::Continue
+        })
+    }
+}

@@ -1,0 +1,170 @@
+//! Any of the library's learners behind one type, so that a run, its checkpoint and its saved
+//! skill work the same with each, and a binding can hold one concrete babbler type.
+
+use crate::core::{
+    BabbleRng, Check, InverseModel, Learner, Prototypes, Samples, SkillBabbler, Valid,
+};
+use crate::error::{Error, Result};
+use crate::learners::{Elm, ElmParams, Llm, LlmParams};
+use serde::{Deserialize, Serialize};
+
+/// The babbler with any of the library's learners and the paper's workspace model: one
+/// concrete type, without lifetimes or type parameters, for bindings and experiments.
+pub type Babbler = SkillBabbler<AnyModel, Prototypes>;
+
+/// Which learner, by name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LearnerKind {
+    /// Extreme learning machine with weighted RLS (Appendix).
+    Elm,
+    /// Locally linear model (Appendix).
+    Llm,
+}
+
+impl LearnerKind {
+    /// Every learner, in the order tables list them.
+    pub const ALL: [LearnerKind; 2] = [LearnerKind::Elm, LearnerKind::Llm];
+
+    /// The name used in files, folders, flags and tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            LearnerKind::Elm => "elm",
+            LearnerKind::Llm => "llm",
+        }
+    }
+}
+
+impl std::fmt::Display for LearnerKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for LearnerKind {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        LearnerKind::ALL
+            .into_iter()
+            .find(|l| l.name() == s)
+            .ok_or_else(|| Error::setting("learner", format!("`{s}`"), "`elm` or `llm`"))
+    }
+}
+
+/// A learner's checked settings: creates an [`AnyModel`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum AnyLearner {
+    /// An ELM.
+    Elm(Valid<ElmParams>),
+    /// An LLM.
+    Llm(Valid<LlmParams>),
+}
+
+impl AnyLearner {
+    /// The learner `kind` with its settings (the other one's are ignored), checked.
+    pub fn new(kind: LearnerKind, elm: &ElmParams, llm: &LlmParams) -> Result<Self> {
+        Ok(match kind {
+            LearnerKind::Elm => AnyLearner::Elm(elm.clone().check()?),
+            LearnerKind::Llm => AnyLearner::Llm(llm.clone().check()?),
+        })
+    }
+
+    /// Which learner this is.
+    pub fn kind(&self) -> LearnerKind {
+        match self {
+            AnyLearner::Elm(_) => LearnerKind::Elm,
+            AnyLearner::Llm(_) => LearnerKind::Llm,
+        }
+    }
+
+    /// A one-line description for summaries, e.g. `elm (H = 250, weighted RLS rule, batch update)`.
+    pub fn describe(&self) -> String {
+        match self {
+            AnyLearner::Elm(p) => format!(
+                "elm (H = {}, {} RLS rule, {} update)",
+                p.hidden,
+                kebab(&p.rule),
+                kebab(&p.update)
+            ),
+            AnyLearner::Llm(p) => format!("llm (d = {}, η = {})", p.radius, p.learning_rate),
+        }
+    }
+}
+
+fn kebab(v: &impl Serialize) -> String {
+    serde_json::to_value(v)
+        .ok()
+        .and_then(|v| v.as_str().map(String::from))
+        .unwrap_or_default()
+}
+
+impl From<Valid<ElmParams>> for AnyLearner {
+    fn from(p: Valid<ElmParams>) -> Self {
+        AnyLearner::Elm(p)
+    }
+}
+
+impl From<Valid<LlmParams>> for AnyLearner {
+    fn from(p: Valid<LlmParams>) -> Self {
+        AnyLearner::Llm(p)
+    }
+}
+
+impl Learner for AnyLearner {
+    type Model = AnyModel;
+    fn init(&self, x_ini: &[f64], y_ini: &[f64], rng: &mut BabbleRng) -> Result<AnyModel> {
+        Ok(match self {
+            AnyLearner::Elm(p) => AnyModel::Elm(p.init(x_ini, y_ini, rng)?),
+            AnyLearner::Llm(p) => AnyModel::Llm(p.init(x_ini, y_ini, rng)?),
+        })
+    }
+}
+
+/// Any of the library's inverse models.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum AnyModel {
+    /// Extreme learning machine.
+    Elm(Elm),
+    /// Locally linear model.
+    Llm(Llm),
+}
+
+impl AnyModel {
+    fn inner(&self) -> &dyn InverseModel {
+        match self {
+            AnyModel::Elm(m) => m,
+            AnyModel::Llm(m) => m,
+        }
+    }
+
+    /// Which learner made this model.
+    pub fn kind(&self) -> LearnerKind {
+        match self {
+            AnyModel::Elm(_) => LearnerKind::Elm,
+            AnyModel::Llm(_) => LearnerKind::Llm,
+        }
+    }
+}
+
+impl InverseModel for AnyModel {
+    fn input_dim(&self) -> usize {
+        self.inner().input_dim()
+    }
+    fn output_dim(&self) -> usize {
+        self.inner().output_dim()
+    }
+    fn predict_into(&self, x: &[f64], y: &mut [f64]) {
+        self.inner().predict_into(x, y)
+    }
+    fn learn(&mut self, samples: &Samples) {
+        match self {
+            AnyModel::Elm(m) => m.learn(samples),
+            AnyModel::Llm(m) => m.learn(samples),
+        }
+    }
+    fn check(&self) -> Result<()> {
+        self.inner().check()
+    }
+}
