@@ -2,9 +2,60 @@
 //! demonstration (R. F. Reinhart, Autonomous Robots 2017).
 //!
 //! [`core`] holds Algorithm 1 and the traits of its components and knows no task;
-//! [`learners`] the paper's inverse models; [`tasks`] the paper's plants with their test sets;
-//! [`metrics`] the evaluation measures.
+//! [`learners`] the paper's inverse models; [`dmp`] movement primitives; [`evaluation`] and
+//! [`metrics`] the evaluation measures; [`tasks`] the paper's plants with their test sets;
+//! [`experiments`] the paper's experiments as values, run folders, trials and saved skills.
+//!
+//! # Quickstart: your own plant, driven through ask and tell
+//!
+//! A robot or a simulator that owns its control loop asks for an episode's actions, executes
+//! them itself and tells the babbler what they produced:
+//!
+//! ```
+//! use skill_babbling::core::{
+//!     BabblingParams, Check, GaussianNoise, Prototypes, Rows, SkillBabbler, WorkspaceModel,
+//! };
+//! use skill_babbling::learners::ElmParams;
+//!
+//! // The plant: a 2-joint planar arm with unit links; the outcome is the hand's position.
+//! fn hand(q: &[f64]) -> [f64; 2] {
+//!     let (a, b) = (q[0], q[0] + q[1]);
+//!     [a.cos() + b.cos(), a.sin() + b.sin()]
+//! }
+//!
+//! let gamma = 0.1;
+//! let y_ini = vec![0.5, 1.0]; // the demonstration
+//! let mut babbler = SkillBabbler::builder(
+//!     BabblingParams::new(10, 0.75 * gamma).check()?, // R = 10, σ_tsk = 0.75 γ
+//!     ElmParams::default().check()?,
+//!     Prototypes::new(2, gamma)?,
+//!     GaussianNoise::isotropic(0.1)?, // σ_act in radians
+//! )
+//! .seed(1)
+//! .start(y_ini.clone(), hand(&y_ini).to_vec())?;
+//!
+//! for _ in 0..200 {
+//!     let proposal = babbler.ask(); // proposal.actions: R × N
+//!     let mut outcomes = Rows::with_cols(2);
+//!     for q in proposal.actions.iter() {
+//!         outcomes.push(&hand(q)); // executed by your robot
+//!     }
+//!     babbler.tell_outcomes(&outcomes, None)?;
+//! }
+//!
+//! let target = Rows::new(2, vec![1.2, 1.0])?;
+//! let q = babbler.predict(&target)?;
+//! let reached = hand(q.row(0));
+//! let error = ((reached[0] - 1.2).powi(2) + (reached[1] - 1.0).powi(2)).sqrt();
+//! assert!(babbler.workspace().len() > 5 && error < 0.1, "error {error}");
+//! # Ok::<(), skill_babbling::Error>(())
+//! ```
+//!
+//! With a [`core::Plant`], [`core::SkillBabbler::run`] is that loop, with observers for
+//! evaluation, logs and checkpoints; [`experiments::Experiment`] assembles the paper's
+//! experiments.
 
+#![warn(missing_docs)]
 // Index loops mirror the paper's equations (sums over i, j, k) more plainly than iterator chains.
 #![allow(clippy::needless_range_loop)]
 
