@@ -6,6 +6,7 @@
 
 use super::BabbleRng;
 use super::criteria::{Criterion, Efficiency, EpisodeView};
+use super::episode::{EpisodeReport, Proposal, StopReason, StopRule};
 use super::exploration::ExplorationNoise;
 use super::model::{InverseModel, Learner, Samples};
 use super::observer::{Control, Observers};
@@ -17,7 +18,7 @@ use crate::error::{Error, Result, check};
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 /// Settings of the exploration loop itself (the components bring their own).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -63,113 +64,6 @@ impl Check for BabblingParams {
         check::positive("sigma_task", self.sigma_task)?;
         Ok(())
     }
-}
-
-/// The exploration of one episode, returned by [`SkillBabbler::ask`]: execute its actions and
-/// pass the results to [`SkillBabbler::tell`]. Two proposals are equal when everything but
-/// their timing is.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct Proposal {
-    /// The number this episode will have (1 for the first).
-    pub episode: u64,
-    /// Index of the seed prototype.
-    pub seed_index: usize,
-    /// The seed prototype `x_seed` (length M).
-    pub seed: Vec<f64>,
-    /// `y_seed = g(x_seed)` with the model before this episode (length N).
-    pub seed_action: Vec<f64>,
-    /// The drawn targets `x*_i`, R × M.
-    pub targets: Rows,
-    /// The actions to execute `y_i = g(x*_i) + noise`, clipped to the bounds, R × N.
-    pub actions: Rows,
-    /// Time `ask` took; not saved, so a resumed proposal counts from zero.
-    #[serde(skip)]
-    pub elapsed: Duration,
-}
-
-impl PartialEq for Proposal {
-    fn eq(&self, other: &Self) -> bool {
-        self.episode == other.episode
-            && self.seed_index == other.seed_index
-            && self.seed == other.seed
-            && self.seed_action == other.seed_action
-            && self.targets == other.targets
-            && self.actions == other.actions
-    }
-}
-
-/// What happened in one episode (lines 4-16 of Algorithm 1).
-#[derive(Clone, Debug)]
-pub struct EpisodeReport {
-    /// Number of episodes run so far, this one included (1 for the first).
-    pub episode: u64,
-    /// Index of the seed prototype.
-    pub seed_index: usize,
-    /// The seed prototype `x_seed` (length M).
-    pub seed: Vec<f64>,
-    /// The drawn targets `x*_i`, R × M.
-    pub targets: Rows,
-    /// The executed (clipped) actions `y_i`, R × N.
-    pub actions: Rows,
-    /// What each action produced.
-    pub rollouts: Vec<Rollout>,
-    /// Combined weight (5) of each rollout (length R).
-    pub weights: Vec<f64>,
-    /// Indices of the rollouts whose outcome became a new prototype.
-    pub added: Vec<usize>,
-    /// Prototypes in the workspace model after this episode.
-    pub prototypes: usize,
-    /// Rollouts with a non-finite outcome or action (weight 0).
-    pub invalid: usize,
-    /// Rollouts learned (weight > 0).
-    pub learned: usize,
-    /// Time the algorithm spent on this episode: `ask` and `tell`, without the plant.
-    pub elapsed: Duration,
-    /// Time the plant took for the episode's rollouts, where the babbler called it
-    /// ([`SkillBabbler::step`] and [`SkillBabbler::run`]); `None` after a hand-driven `tell`.
-    pub plant_elapsed: Option<Duration>,
-}
-
-impl EpisodeReport {
-    /// The outcomes of the rollouts, R × M.
-    pub fn outcomes(&self) -> Rows {
-        let mut out = Rows::with_cols(self.targets.cols());
-        for r in &self.rollouts {
-            out.push(&r.outcome);
-        }
-        out
-    }
-}
-
-/// When a run ends (Algorithm 1, line 17), besides an observer's stop.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct StopRule {
-    /// Stop once this many episodes have run in total.
-    pub max_episodes: Option<u64>,
-    /// Stop once the workspace model has not grown for this many episodes.
-    pub patience: Option<u64>,
-}
-
-impl StopRule {
-    /// Stop after `episodes` episodes in total, whatever the workspace model does.
-    pub fn after(episodes: u64) -> Self {
-        StopRule {
-            max_episodes: Some(episodes),
-            patience: None,
-        }
-    }
-}
-
-/// Why [`SkillBabbler::run`] returned.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum StopReason {
-    /// The episode budget is used up.
-    Budget,
-    /// The workspace model stopped growing.
-    Converged,
-    /// An observer asked to stop.
-    Observer,
 }
 
 /// The babbler's state, enough to resume a run exactly (the components and settings are

@@ -8,6 +8,7 @@
 
 mod babbler;
 mod criteria;
+mod episode;
 mod exploration;
 mod model;
 mod observer;
@@ -17,12 +18,12 @@ mod rows;
 mod workspace;
 
 pub use babbler::{
-    BabblerState, BabblingParams, EpisodeReport, MAX_ROLLOUTS, Proposal, SkillBabbler,
-    SkillBabblerBuilder, StopReason, StopRule, predict_clipped,
+    BabblerState, BabblingParams, MAX_ROLLOUTS, SkillBabbler, SkillBabblerBuilder, predict_clipped,
 };
 pub use criteria::{
     Criterion, Direction, Efficiency, EpisodeView, Feasible, InRegion, Softmax, SoftmaxNorm,
 };
+pub use episode::{EpisodeReport, Proposal, StopReason, StopRule};
 pub use exploration::{ExplorationNoise, GaussianNoise};
 pub use model::{InverseModel, Learner, Samples};
 pub use observer::{Control, Frequency, Observer, Observers};

@@ -2,7 +2,7 @@
 //! and is called at its own [`Frequency`]. Logging, progress, checkpoints, evaluation and
 //! interruption are separate observers, registered in the order they should run.
 
-use super::babbler::{EpisodeReport, StopReason};
+use super::episode::{EpisodeReport, StopReason};
 use crate::error::Result;
 
 /// Returned by an observer: go on, or stop the run after this episode.

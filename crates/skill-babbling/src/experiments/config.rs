@@ -3,12 +3,13 @@
 //! Every default is the paper's value, with its source beside it; where the paper is silent,
 //! the choice is explained in `docs/design.md`.
 
-use crate::core::{Check, SoftmaxNorm, Valid};
+pub use super::tasks::{BinSettings, ViaSettings};
+use super::tasks::{bin_task, via_task};
+use crate::core::{Check, Valid};
 use crate::error::{Error, Result};
 use crate::learners::{AnyLearner, ElmParams, LearnerKind, LlmParams};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-use std::path::PathBuf;
 
 /// An error about the settings as a whole (not one setting's range).
 fn invalid(msg: impl Into<String>) -> Error {
@@ -72,86 +73,6 @@ impl std::str::FromStr for ExperimentKind {
                     "one of `arm-height`, `planar-arm`, `via-points`, `bin-picking`",
                 )
             })
-    }
-}
-
-/// Settings of the via-point task (`[via]`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ViaSettings {
-    /// Built-in demonstration: "arc", "s" or "m" (used unless `lasa_shape` is set).
-    pub shape: String,
-    /// Folder of the LASA MAT files (see scripts/fetch-lasa.sh).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub lasa_dir: Option<PathBuf>,
-    /// LASA shape name (e.g. "Angle", "Sshape", "WShape").
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub lasa_shape: Option<String>,
-    /// Which LASA demonstration (0-6).
-    pub demo: usize,
-    /// Mirror the demonstration (y → −y).
-    pub mirror: bool,
-    /// Number of via points V (default: 1 for arc/Angle, 2 for s/Sshape, 3 for m/WShape).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub count: Option<usize>,
-    /// Moving-average window of the speed before its minima are taken (recorded data: 5).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub smoothing: Option<usize>,
-    /// α of the minimum-jerk criterion (14); 0 switches it off.
-    pub jerk_alpha: f64,
-    /// Normalisation of the softmax: "max" (best rollout gets 1) or "sum" (as printed in (14)).
-    pub jerk_norm: SoftmaxNorm,
-    /// Radius of the task regions around the demonstration's via points (15).
-    pub region_radius: f64,
-    /// Samples of the demonstration after resampling (K).
-    pub samples: usize,
-}
-
-impl Default for ViaSettings {
-    fn default() -> Self {
-        ViaSettings {
-            shape: "arc".into(),
-            lasa_dir: None,
-            lasa_shape: None,
-            demo: 0,
-            mirror: false,
-            count: None,
-            smoothing: None,
-            jerk_alpha: 100.0,
-            jerk_norm: SoftmaxNorm::Max,
-            region_radius: 0.3,
-            samples: 150,
-        }
-    }
-}
-
-/// Settings of the bin-picking task (`[bin]`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct BinSettings {
-    /// α of the path-length softmax over the joint-space path of each rollout; 0 switches it off.
-    pub path_alpha: f64,
-    /// Normalisation of that softmax: "max" (best rollout gets 1) or "sum".
-    pub path_norm: SoftmaxNorm,
-    /// Exploration noise of each shape weight relative to std(ω) of the demonstration.
-    pub weight_noise: f64,
-    /// Exploration noise of each goal joint, radians.
-    pub goal_noise: f64,
-    /// Scale the ELM's inputs to the bin ((x − centre) / 0.15 m), docs/design.md §2; false feeds
-    /// raw metres.
-    pub scale_inputs: bool,
-}
-
-impl Default for BinSettings {
-    fn default() -> Self {
-        use crate::tasks::bin_picking::{GOAL_NOISE, WEIGHT_NOISE};
-        BinSettings {
-            path_alpha: 1.0,
-            path_norm: SoftmaxNorm::Max,
-            weight_noise: WEIGHT_NOISE,
-            goal_noise: GOAL_NOISE,
-            scale_inputs: true,
-        }
     }
 }
 
@@ -369,7 +290,7 @@ impl Config {
                     ));
                 }
                 let via = self.via.get_or_insert_with(ViaSettings::default);
-                let task = super::experiment::via_task(via)?;
+                let task = via_task(via)?;
                 via.count = Some(task.via_points().len());
                 self.sigma_act.get_or_insert(task.paper_sigma_act());
             }
@@ -387,7 +308,7 @@ impl Config {
                 }
                 let bin = self.bin.get_or_insert_with(BinSettings::default);
                 if bin.scale_inputs && self.elm.input_scaling.is_none() {
-                    self.elm.input_scaling = Some(super::experiment::bin_task()?.input_scaling());
+                    self.elm.input_scaling = Some(bin_task()?.input_scaling());
                 }
                 for (name, v) in [
                     ("bin.path_alpha", bin.path_alpha),

@@ -2,21 +2,17 @@
 //! the exploration noise, the test sets, the rollout metrics and the baseline, assembled from
 //! one resolved, checked [`Config`].
 
-use super::config::{Config, ExperimentKind, HeightStart, ViaSettings};
+use super::config::{Config, ExperimentKind, HeightStart};
+pub use super::tasks::{bin_task, via_task};
 use crate::core::{
     BabblingParams, Check, Criterion, Direction, Feasible, GaussianNoise, InverseModel, Plant,
     Prototypes, Valid,
 };
 use crate::coverage::WorkspaceCoverage;
-use crate::dmp::DmpParams;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::evaluation::{Evaluation, Evaluator, MetricKey, RolloutMetric, TestSet};
 use crate::learners::{AnyLearner, Babbler};
-use crate::tasks::bin_picking::BinPicking;
-use crate::tasks::handwriting::ViaPointTask;
-use crate::tasks::lasa;
 use crate::tasks::planar_arm::{ArmHeight, PlanarArm, height_targets, paper_workspace};
-use crate::tasks::via_points::{Shape, builtin_demo};
 use std::sync::Arc;
 
 /// One experiment of the paper, ready to babble: build babblers with
@@ -245,62 +241,4 @@ pub fn plant_of(config: &Config) -> Result<Arc<dyn Plant>> {
         ExperimentKind::ViaPoints => Arc::new(via_task(&config.via.clone().unwrap_or_default())?),
         ExperimentKind::BinPicking => Arc::new(bin_task()?),
     })
-}
-
-/// The bin-picking task of the paper: its cell, robot, demonstration and DMP (G = 10).
-pub fn bin_task() -> Result<BinPicking> {
-    BinPicking::paper(&DmpParams::default())
-}
-
-/// Built-in shape names and the LASA shapes of the paper, with their numbers of via points.
-const VIA_COUNTS: [(&str, usize); 6] = [
-    ("arc", 1),
-    ("s", 2),
-    ("m", 3),
-    ("Angle", 1),
-    ("Sshape", 2),
-    ("WShape", 3),
-];
-
-/// The via-point task of `via`: a built-in or LASA demonstration, its DMP and via points.
-pub fn via_task(via: &ViaSettings) -> Result<ViaPointTask> {
-    let (demo, name, smoothing) = match &via.lasa_shape {
-        Some(shape) => {
-            let Some(dir) = &via.lasa_dir else {
-                return Err(Error::Config(
-                    "setting `via.lasa_shape` needs `via.lasa_dir`, the folder of the LASA files (scripts/fetch-lasa.sh DIR)".into()
-                ));
-            };
-            let data = lasa::load(dir, shape)?;
-            let demo = lasa::preprocess(data.demo(via.demo)?, via.samples, via.mirror)?;
-            (demo, shape.clone(), via.smoothing.unwrap_or(5))
-        }
-        None => {
-            let shape: Shape = via.shape.parse()?;
-            if via.samples != 150 {
-                return Err(Error::setting(
-                    "via.samples",
-                    via.samples,
-                    "150 (the built-in demonstrations have 150 samples)",
-                ));
-            }
-            let demo = builtin_demo(shape);
-            (
-                if via.mirror {
-                    demo.into_iter().map(|p| vec![p[0], -p[1]]).collect()
-                } else {
-                    demo
-                },
-                via.shape.clone(),
-                via.smoothing.unwrap_or(0),
-            )
-        }
-    };
-    let count = match via.count {
-        Some(c) => c,
-        None => VIA_COUNTS.iter().find(|(n, _)| *n == name).map(|c| c.1).ok_or_else(|| {
-            Error::Config(format!("set `via.count`, the number of via points of `{name}` (known: arc/Angle 1, s/Sshape 2, m/WShape 3)"))
-        })?,
-    };
-    ViaPointTask::new(demo, count, smoothing, &DmpParams::default())
 }

@@ -11,6 +11,7 @@ pub mod files;
 pub mod run;
 pub mod scaling;
 pub mod skill;
+pub mod tasks;
 pub mod trials;
 
 pub use config::{BinSettings, Config, ExperimentKind, HeightStart, MAX_DOF, ViaSettings};

@@ -2,8 +2,9 @@
 //! they were learned with, and queries on it.
 
 use super::config::{Config, ExperimentKind};
-use super::experiment::{bin_task, plant_of};
+use super::experiment::plant_of;
 use super::files::{read_json, write_json};
+use super::tasks::{bin_task, via_task};
 use crate::core::{InverseModel, Prototypes, Rows, WorkspaceModel, predict_clipped};
 use crate::error::{Error, Result};
 use crate::learners::AnyModel;
@@ -190,7 +191,7 @@ impl Skill {
         Ok(match self.settings.experiment {
             ExperimentKind::ViaPoints => {
                 let via = self.settings.via.clone().unwrap_or_default();
-                super::experiment::via_task(&via)?.test_set().point_dim
+                via_task(&via)?.test_set().point_dim
             }
             _ => None,
         })
