@@ -5,8 +5,8 @@ use super::rows::Rows;
 use serde::{Deserialize, Serialize};
 use std::time::Duration;
 
-/// The exploration of one episode, returned by [`SkillBabbler::ask`]: execute its actions and
-/// pass the results to [`SkillBabbler::tell`]. Two proposals are equal when everything but
+/// The exploration of one episode, returned by [`SkillBabbler::ask`](super::SkillBabbler::ask): execute its actions and
+/// pass the results to [`SkillBabbler::tell`](super::SkillBabbler::tell). Two proposals are equal when everything but
 /// their timing is.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Proposal {
@@ -66,7 +66,7 @@ pub struct EpisodeReport {
     /// Time the algorithm spent on this episode: `ask` and `tell`, without the plant.
     pub elapsed: Duration,
     /// Time the plant took for the episode's rollouts, where the babbler called it
-    /// ([`SkillBabbler::step`] and [`SkillBabbler::run`]); `None` after a hand-driven `tell`.
+    /// ([`SkillBabbler::step`](super::SkillBabbler::step) and [`SkillBabbler::run`](super::SkillBabbler::run)); `None` after a hand-driven `tell`.
     pub plant_elapsed: Option<Duration>,
 }
 
@@ -100,7 +100,7 @@ impl StopRule {
     }
 }
 
-/// Why [`SkillBabbler::run`] returned.
+/// Why [`SkillBabbler::run`](super::SkillBabbler::run) returned.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum StopReason {
