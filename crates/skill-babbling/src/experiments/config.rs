@@ -144,14 +144,23 @@ pub const MAX_DOF: usize = 1000;
 impl Config {
     /// The paper's settings for `experiment`.
     pub fn preset(experiment: ExperimentKind) -> Config {
+        // Where the paper gives no value, docs/design.md says why the default was chosen.
         let common = Config {
             experiment,
             seed: 1,
+            // Sect. 4.2: 1000 episodes on the 10-joint arm (Figs. 5/6 run to 2000).
             episodes: 1000,
+            // Alg. 1 line 17 stops when the workspace model stops growing; off by default so
+            // that runs of one experiment have one length (docs/design.md §1).
             patience: None,
+            // Sect. 4.2: R = 10 rollouts per episode.
             rollouts: 10,
+            // Sect. 4.2: γ = 0.1 m.
             gamma: 0.1,
+            // σ_tsk = 0.75 γ (docs/design.md §1).
             sigma_task: None,
+            // Planar arms: 0.2·√(10/N) rad, resolved from `dof` (docs/design.md §3; the paper
+            // refers to Rolf et al. 2011).
             sigma_act: None,
             eval_every: 10,
             parallel: false,
@@ -162,16 +171,23 @@ impl Config {
             start: None,
             via: None,
             bin: None,
+            // Sect. 4.2: the ELM is the paper's main learner; the LLM is compared with it.
             learner: LearnerKind::Elm,
+            // Sect. 4.1 and Appendix: H = 250, ε = 0.001, λ = 1 − 1e−6, input weights in
+            // [−2, 2], biases in [−1, 1].
             elm: ElmParams::default(),
+            // Sect. 4.2: d = γ, η = 0.25.
             llm: LlmParams::default(),
             elm_range_default: true,
         };
         let mut preset = match experiment {
+            // Sect. 4.2: a 10-joint arm.
             ExperimentKind::PlanarArm => Config {
                 dof: Some(10),
                 ..common
             },
+            // Sect. 4.1: R = 100, γ = 0.2, σ_act = 15° = 0.26 rad, 17 episodes shown in Fig. 3
+            // (the run goes to 20); the snapshots are the episodes that Figs. 3/4 draw.
             ExperimentKind::ArmHeight => Config {
                 episodes: 20,
                 rollouts: 100,
@@ -186,6 +202,8 @@ impl Config {
                 direction: true,
                 ..common
             },
+            // Sect. 5.2: R = 20, γ = 0.1, 5000 episodes (Fig. 11); σ_act = 0.1·std(y_ini) and the
+            // ELM input range 2/V are resolved from the demonstration.
             ExperimentKind::ViaPoints => Config {
                 episodes: 5000,
                 rollouts: 20,
@@ -195,6 +213,8 @@ impl Config {
                 via: Some(ViaSettings::default()),
                 ..common
             },
+            // Sect. 5.3.2: R = 10, γ = 0.02 m, 5000 episodes (Fig. 14); the diagonal noise is
+            // in `[bin]`. Rollouts are costly (130 collision checks), so they run in parallel.
             ExperimentKind::BinPicking => Config {
                 episodes: 5000,
                 rollouts: 10,

@@ -171,12 +171,13 @@ pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
     if let Some(monitor) = &opts.monitor {
         monitor.start(babbler.episode(), c.episodes);
         observers.push(
-            Monitor {
+            Progress {
                 monitor: monitor.clone(),
                 evaluations: evaluations.clone(),
             },
             Frequency::Always,
         );
+        observers.push(Interruption(monitor.clone()), Frequency::Always);
     }
     let stop = StopRule {
         max_episodes: Some(c.episodes),
@@ -397,17 +398,26 @@ impl Observer<Babbler> for Snapshots {
     }
 }
 
-/// Reports to a [`RunMonitor`] and stops the run when it asks.
-struct Monitor {
+/// Reports every episode, with the latest evaluation, to a [`RunMonitor`].
+struct Progress {
     monitor: Arc<dyn RunMonitor>,
     evaluations: EvaluationLog,
 }
 
-impl Observer<Babbler> for Monitor {
+impl Observer<Babbler> for Progress {
     fn episode(&mut self, _babbler: &Babbler, report: &EpisodeReport) -> Result<Control> {
         self.monitor
             .episode(report, self.evaluations.latest().as_ref());
-        Ok(if self.monitor.stop_requested() {
+        Ok(Control::Continue)
+    }
+}
+
+/// Stops the run after the current episode (checkpointed by the run) when the monitor asks.
+struct Interruption(Arc<dyn RunMonitor>);
+
+impl Observer<Babbler> for Interruption {
+    fn episode(&mut self, _babbler: &Babbler, _report: &EpisodeReport) -> Result<Control> {
+        Ok(if self.0.stop_requested() {
             Control::Stop
         } else {
             Control::Continue
