@@ -15,8 +15,8 @@ use plotters::coord::ranged1d::ValueFormatter;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use skill_babbling::core::{InverseModel, Plant, WorkspaceModel};
-use skill_babbling::tasks::handwriting::ViaPointTask;
 use skill_babbling::tasks::planar_arm::{ArmHeight, PlanarArm, paper_test_sets};
+use skill_babbling::tasks::via_points::ViaPointTask;
 use std::path::{Path, PathBuf};
 use std::sync::Once;
 

@@ -14,10 +14,10 @@ use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use skill_babbling::core::{InverseModel, Plant};
 use skill_babbling::evaluation::Evaluation;
-use skill_babbling::metrics::{execute, percentile};
-use skill_babbling::tasks::bin_cell::Cell;
+use skill_babbling::evaluation::metrics::{execute, percentile};
 use skill_babbling::tasks::bin_picking::BinPicking;
-use skill_babbling::tasks::kuka::FRAME_COUNT;
+use skill_babbling::tasks::bin_picking::cell::Cell;
+use skill_babbling::tasks::bin_picking::kuka::FRAME_COUNT;
 use std::path::{Path, PathBuf};
 
 /// Blue of the demonstration and of the collision-free paths (first series colour of plot.rs).

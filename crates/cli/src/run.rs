@@ -12,8 +12,8 @@ use skill_babbling::core::{
     BabblerState, Control, EpisodeReport, GaussianNoise, Observer, Plant, Prototypes, SkillBabbler,
     StopReason, StopRule, WorkspaceModel,
 };
+use skill_babbling::evaluation::metrics::{ErrorStats, error_stats};
 use skill_babbling::evaluation::{Evaluation, Evaluator};
-use skill_babbling::metrics::{ErrorStats, error_stats};
 use std::fs::File;
 use std::io::{BufRead, BufReader, BufWriter, IsTerminal, Write};
 use std::path::{Path, PathBuf};

@@ -9,8 +9,8 @@ use crate::task::Task;
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use skill_babbling::core::{InverseModel, Prototypes, WorkspaceModel};
-use skill_babbling::metrics::{execute, outcome_error};
-use skill_babbling::tasks::kuka;
+use skill_babbling::evaluation::metrics::{execute, outcome_error};
+use skill_babbling::tasks::bin_picking::kuka;
 use std::path::Path;
 
 const FORMAT: &str = "skill-babbling/skill";

@@ -3,15 +3,15 @@
 use crate::config::{Config, Experiment, HeightStart, ViaSettings};
 use anyhow::{Result, anyhow, bail};
 use skill_babbling::core::{Criterion, Direction, Feasible, InverseModel, Plant};
-use skill_babbling::coverage::WorkspaceCoverage;
 use skill_babbling::dmp::DmpParams;
 use skill_babbling::evaluation::RolloutMetric;
 use skill_babbling::evaluation::TestSet;
+use skill_babbling::evaluation::coverage::WorkspaceCoverage;
 use skill_babbling::tasks::bin_picking::BinPicking;
-use skill_babbling::tasks::handwriting::ViaPointTask;
-use skill_babbling::tasks::kuka::DOF;
+use skill_babbling::tasks::bin_picking::kuka::DOF;
 use skill_babbling::tasks::lasa;
 use skill_babbling::tasks::planar_arm::{ArmHeight, PlanarArm, height_targets, paper_workspace};
+use skill_babbling::tasks::via_points::ViaPointTask;
 use skill_babbling::tasks::via_points::{Shape, builtin_demo};
 
 /// Everything task-specific that a run needs.

@@ -9,7 +9,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use skill_babbling::evaluation::Evaluation;
-use skill_babbling::metrics::percentile;
+use skill_babbling::evaluation::metrics::percentile;
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};

@@ -21,7 +21,7 @@ use skill_babbling::dmp::DmpParams;
 use skill_babbling::evaluation::{Evaluator, RolloutMetric};
 use skill_babbling::learners::{Elm, ElmParams};
 use skill_babbling::tasks::bin_picking::BinPicking;
-use skill_babbling::tasks::kuka::{DOF, FRAME_COUNT};
+use skill_babbling::tasks::bin_picking::kuka::{DOF, FRAME_COUNT};
 
 fn main() {
     divan::main();

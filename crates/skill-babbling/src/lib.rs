@@ -3,18 +3,16 @@
 //!
 //! [`core`] holds Algorithm 1 and the traits of its components and knows no task;
 //! [`learners`] the paper's inverse models; [`tasks`] the paper's plants with their test sets;
-//! [`metrics`] the evaluation measures.
+//! [`evaluation`] the evaluator of a run and the evaluation measures.
 
 // Index loops mirror the paper's equations (sums over i, j, k) more plainly than iterator chains.
 #![allow(clippy::needless_range_loop)]
 
 pub mod core;
-pub mod coverage;
 pub mod dmp;
 pub mod error;
 pub mod evaluation;
 pub mod learners;
-pub mod metrics;
 pub mod tasks;
 
 pub use error::{Error, Result};

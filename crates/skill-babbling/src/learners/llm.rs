@@ -359,7 +359,7 @@ impl InverseModel for Llm {
 mod tests {
     use super::*;
     use crate::core::{GaussianNoise, Prototypes, SkillBabbler};
-    use crate::metrics::{error_stats, reaching_errors};
+    use crate::evaluation::metrics::{error_stats, reaching_errors};
     use crate::tasks::planar_arm::{PlanarArm, paper_test_sets};
     use rand::{RngExt, SeedableRng};
 

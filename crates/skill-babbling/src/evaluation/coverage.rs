@@ -136,7 +136,7 @@ fn times_pow2(mut v: f64, mut e: i32) -> f64 {
 /// by the alpha-shape area of all `targets`.
 ///
 /// `errors[i]` is the reaching error of `targets[i]` (e.g. from
-/// [`crate::metrics::reaching_errors`]); a NaN or infinite error counts as not reached. The
+/// [`crate::evaluation::metrics::reaching_errors`]); a NaN or infinite error counts as not reached. The
 /// paper's alpha radius is 0.9 × the test grid spacing ([`crate::evaluation::TestSet`]'s
 /// `spacing`): the two halves of a grid cell have circumradius 0.71 spacings and are kept,
 /// triangles bridging a missing point have at least 1 spacing and are not, so 1 means that

@@ -7,15 +7,18 @@
 //! the start posture over the bin's left wall (+y) into the bin, minimum-jerk timing per segment,
 //! and inverse kinematics that holds the tool [`TOOL_TILT_DEG`] from vertical.
 
+pub mod cell;
+pub mod kuka;
+
 use crate::core::{ActionBounds, InRegion, InverseModel, Plant, Rollout, Softmax, SoftmaxNorm};
 use crate::core::{Criterion, Trajectory};
 use crate::dmp::{Dmp, DmpParams};
 use crate::error::{Error, Result};
 use crate::evaluation::TestSet;
 use crate::learners::InputScaling;
-use crate::tasks::bin_cell::Cell;
-use crate::tasks::handwriting::EXTRA_STEPS;
-use crate::tasks::kuka::{
+use crate::tasks::via_points::EXTRA_STEPS;
+use cell::Cell;
+use kuka::{
     DOF, IkParams, Lwr4, SHOULDER_HEIGHT, ToolGoal, joint_bounds, norm, sub, within_limits,
 };
 
@@ -483,7 +486,7 @@ fn unit(a: [f64; 3]) -> [f64; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::metrics::{execute, outcome_error};
+    use crate::evaluation::metrics::{execute, outcome_error};
 
     fn task() -> BinPicking {
         BinPicking::paper(&DmpParams::default()).unwrap()

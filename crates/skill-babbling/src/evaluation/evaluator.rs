@@ -3,14 +3,14 @@
 //! It only queries the model and executes actions on the plant: it never trains the model and
 //! never touches the run's random stream, so evaluating does not change the run.
 
+use super::coverage::{WorkspaceCoverage, reach_coverage};
+use super::metrics::{ErrorStats, error_stats, execute, outcome_error};
 use crate::core::Rollout;
 use crate::core::{
     Control, EpisodeReport, InverseModel, Observer, Plant, SeedSelection, SkillBabbler,
     WorkspaceModel,
 };
-use crate::coverage::{WorkspaceCoverage, reach_coverage};
 use crate::error::{Result, check};
-use crate::metrics::{ErrorStats, error_stats, execute, outcome_error};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::sync::Arc;

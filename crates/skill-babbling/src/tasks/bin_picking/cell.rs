@@ -270,7 +270,7 @@ impl Default for Cell {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::tasks::kuka::{DOF, IkParams, JOINT_LIMITS, Lwr4, SHOULDER_HEIGHT};
+    use crate::tasks::bin_picking::kuka::{DOF, IkParams, JOINT_LIMITS, Lwr4, SHOULDER_HEIGHT};
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 

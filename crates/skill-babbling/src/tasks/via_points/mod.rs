@@ -1,11 +1,16 @@
 //! The via-point task of Sect. 5.2: a DMP whose parameters are the action, and whose positions
 //! at the demonstration's via-point steps are the outcome.
 
+pub mod demos;
+
 use crate::core::{InRegion, Plant, Rollout, Softmax, SoftmaxNorm, Trajectory};
 use crate::dmp::{Dmp, DmpParams, jerk_flat};
 use crate::error::{Result, check};
 use crate::evaluation::TestSet;
-use crate::tasks::via_points::{ViaPoint, via_points};
+
+pub use demos::{
+    DEMO_LEN, Minimum, Shape, ViaPoint, builtin_demo, minima, prominent_minima, speed, via_points,
+};
 
 /// Extra steps a rollout runs past the demonstration's length (Sect. 5: K + 30).
 pub const EXTRA_STEPS: usize = 30;
