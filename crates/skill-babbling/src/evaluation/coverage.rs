@@ -9,8 +9,13 @@
 //!
 //! All of them only read their inputs and draw no random numbers.
 
+// Without the `coverage` feature the module docs name the alpha-shape functions, which are not
+// compiled then.
+#![cfg_attr(not(feature = "coverage"), allow(rustdoc::broken_intra_doc_links))]
+
 use crate::core::WorkspaceModel;
 use crate::error::{Error, Result, check};
+#[cfg(feature = "coverage")]
 use spade::{DelaunayTriangulation, Point2, Triangulation};
 
 /// Area of the alpha shape of `points` for the alpha RADIUS `alpha_radius` (in the units of the
@@ -32,11 +37,15 @@ use spade::{DelaunayTriangulation, Point2, Triangulation};
 ///
 /// Fails with [`Error::InvalidSetting`] if a point is not finite, or if `alpha_radius` is not a
 /// finite number > 0.
+///
+/// Only with the `coverage` feature (the triangulation is `spade`'s).
+#[cfg(feature = "coverage")]
 pub fn alpha_shape_area(points: &[[f64; 2]], alpha_radius: f64) -> Result<f64> {
     Ok(alpha_triangles(points, alpha_radius)?.area)
 }
 
 /// What [`alpha_shape_area`] found: the area and how many triangles made it.
+#[cfg(feature = "coverage")]
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct AlphaTriangles {
     /// Summed area of the kept triangles.
@@ -47,6 +56,7 @@ struct AlphaTriangles {
     total: usize,
 }
 
+#[cfg(feature = "coverage")]
 fn alpha_triangles(points: &[[f64; 2]], alpha_radius: f64) -> Result<AlphaTriangles> {
     check::positive("alpha radius", alpha_radius)?;
     if let Some(p) = points
@@ -122,6 +132,7 @@ fn alpha_triangles(points: &[[f64; 2]], alpha_radius: f64) -> Result<AlphaTriang
 
 /// `v · 2^e`, exact unless the result overflows or leaves the normal range; in steps, so that
 /// no factor itself overflows.
+#[cfg(feature = "coverage")]
 fn times_pow2(mut v: f64, mut e: i32) -> f64 {
     while e != 0 {
         let step = e.clamp(-1000, 1000);
@@ -151,6 +162,9 @@ fn times_pow2(mut v: f64, mut e: i32) -> f64 {
 /// `alpha_radius` not a finite number > 0 ([`Error::InvalidSetting`]); and if the alpha shape of
 /// all targets has no area (fewer than 3 targets, all on a line, or a radius too small for their
 /// spacing), where the ratio would be undefined ([`Error::InvalidSetting`] on the alpha radius).
+///
+/// Only with the `coverage` feature (the triangulation is `spade`'s).
+#[cfg(feature = "coverage")]
 pub fn reach_coverage<T: AsRef<[f64]>>(
     targets: &[T],
     errors: &[f64],
@@ -455,14 +469,17 @@ mod tests {
     use crate::core::Prototypes;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
+    #[cfg(feature = "coverage")]
     use std::path::Path;
 
     /// The shared reference data, `../shared` beside the repository root.
+    #[cfg(feature = "coverage")]
     const ALPHA_DIR: &str = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../../shared/data/alpha_shapes/"
     );
 
+    #[cfg(feature = "coverage")]
     fn read_reference(name: &str) -> String {
         let path = Path::new(ALPHA_DIR).join(name);
         std::fs::read_to_string(&path).unwrap_or_else(|e| {
@@ -475,6 +492,7 @@ mod tests {
     }
 
     /// The `x`, `y` columns of a reference CSV (header line first, comma-separated).
+    #[cfg(feature = "coverage")]
     fn read_points(name: &str) -> Vec<[f64; 2]> {
         let text = read_reference(name);
         let mut lines = text.lines();
@@ -509,6 +527,7 @@ mod tests {
     }
 
     /// One reference case of `alpha_areas.json`.
+    #[cfg(feature = "coverage")]
     struct RefCase {
         set: &'static str,
         radius: f64,
@@ -522,6 +541,7 @@ mod tests {
     }
 
     /// Every reference case: two point sets × three alpha radii.
+    #[cfg(feature = "coverage")]
     fn reference_cases() -> Vec<RefCase> {
         let json: serde_json::Value =
             serde_json::from_str(&read_reference("alpha_areas.json")).expect("valid JSON");
@@ -551,6 +571,7 @@ mod tests {
         cases
     }
 
+    #[cfg(feature = "coverage")]
     #[test]
     fn alpha_areas_match_the_reference() {
         let cases = reference_cases();
@@ -571,6 +592,7 @@ mod tests {
         }
     }
 
+    #[cfg(feature = "coverage")]
     #[test]
     fn alpha_area_is_invariant_under_scale_and_order() {
         let case = reference_cases().swap_remove(4);
@@ -587,6 +609,7 @@ mod tests {
         }
     }
 
+    #[cfg(feature = "coverage")]
     #[test]
     fn unit_square() {
         let square = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
@@ -613,6 +636,7 @@ mod tests {
         }
     }
 
+    #[cfg(feature = "coverage")]
     #[test]
     fn grid_area_and_holes() {
         // An 11 × 11 grid of spacing 0.1 with the paper's radius: the full 1 × 1 square.
@@ -636,6 +660,7 @@ mod tests {
         assert!((area - 1.0).abs() < 1e-12, "{area}");
     }
 
+    #[cfg(feature = "coverage")]
     #[test]
     fn degenerate_sets_have_no_area() {
         let r = 1.0;
@@ -660,6 +685,7 @@ mod tests {
         assert_eq!(alpha_shape_area(&tiny, 1.0).unwrap(), 0.5);
     }
 
+    #[cfg(feature = "coverage")]
     #[test]
     fn bad_inputs_are_rejected() {
         let tri = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]];
@@ -681,12 +707,14 @@ mod tests {
     }
 
     /// An `n × n` grid of spacing 0.1 as test targets.
+    #[cfg(feature = "coverage")]
     fn target_grid(n: usize) -> Vec<Vec<f64>> {
         (0..n * n)
             .map(|k| vec![(k % n) as f64 * 0.1, (k / n) as f64 * 0.1])
             .collect()
     }
 
+    #[cfg(feature = "coverage")]
     #[test]
     fn reach_coverage_counts_the_reached_area() {
         let targets = target_grid(11);
@@ -730,6 +758,7 @@ mod tests {
         );
     }
 
+    #[cfg(feature = "coverage")]
     #[test]
     fn paper_test_set_is_covered_when_all_reached() {
         use crate::tasks::planar_arm::{PlanarArm, reaching_targets};
@@ -752,6 +781,7 @@ mod tests {
         }
     }
 
+    #[cfg(feature = "coverage")]
     #[test]
     fn reach_coverage_rejects_bad_inputs() {
         let targets = target_grid(4);

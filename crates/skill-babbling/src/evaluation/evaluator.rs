@@ -3,7 +3,9 @@
 //! It only queries the model and executes actions on the plant: it never trains the model and
 //! never touches the run's random stream, so evaluating does not change the run.
 
-use super::coverage::{WorkspaceCoverage, reach_coverage};
+use super::coverage::WorkspaceCoverage;
+#[cfg(feature = "coverage")]
+use super::coverage::reach_coverage;
 use super::metrics::{ErrorStats, error_stats, execute, outcome_error};
 use crate::core::Rollout;
 use crate::core::{
@@ -91,7 +93,8 @@ pub struct SetEvaluation {
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub rollout_metrics: BTreeMap<String, f64>,
     /// Coverage C of Sect. 4.2.1: alpha-shape area of the targets reached with an error below
-    /// [`REACHED`] over that of all targets (2-D test grids only).
+    /// [`REACHED`] over that of all targets (2-D test grids only, and only with the `coverage`
+    /// feature).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub coverage: Option<f64>,
 }
@@ -203,9 +206,11 @@ impl Evaluator {
                         outcome_error(&rollout.outcome, x, s.point_dim)
                     })
                     .collect();
+                #[cfg(feature = "coverage")]
                 let two_d = s.targets.iter().all(|t| t.len() == 2)
                     && s.spacing > 0.0
                     && s.point_dim.is_none();
+                #[cfg(feature = "coverage")]
                 let alpha = ALPHA_PER_SPACING * s.spacing;
                 SetEvaluation {
                     name: s.name.clone(),
@@ -218,9 +223,13 @@ impl Evaluator {
                         .zip(&metric_sums)
                         .map(|(m, sum)| (m.name.clone(), sum / s.targets.len() as f64))
                         .collect(),
+                    #[cfg(feature = "coverage")]
                     coverage: two_d
                         .then(|| reach_coverage(&s.targets, &errors, REACHED, alpha).ok())
                         .flatten(),
+                    // Without the alpha shapes of the `coverage` feature, no coverage.
+                    #[cfg(not(feature = "coverage"))]
+                    coverage: None,
                 }
             })
             .collect();

@@ -12,6 +12,7 @@ use parry3d_f64::math::{Pose, Vector};
 use parry3d_f64::query;
 use parry3d_f64::shape::{Capsule, Cuboid};
 
+use super::geometry::{norm, sub};
 use super::kuka::FRAME_COUNT;
 
 /// An axis-aligned box obstacle, by its corners in world coordinates (metres).
@@ -82,8 +83,8 @@ impl ArmCapsules {
 /// End of the hand capsule's axis: `radius` short of the tool point along the hand (the wrist
 /// itself if the hand is shorter than that).
 fn hand_end(wrist: [f64; 3], tool: [f64; 3], radius: f64) -> [f64; 3] {
-    let d: [f64; 3] = std::array::from_fn(|k| tool[k] - wrist[k]);
-    let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    let d = sub(tool, wrist);
+    let len = norm(d);
     let keep = if len > radius {
         1.0 - radius / len
     } else {

@@ -11,6 +11,7 @@
 //! default [`Lwr4::new`] keeps it at the origin, which is what the reference data assumes.
 //! All arithmetic is on small fixed arrays: 4×4 transforms and a 3×3 solve need no matrix crate.
 
+use super::geometry::{cross, norm, sub};
 use crate::core::ActionBounds;
 use crate::error::{Error, Result, check};
 
@@ -597,33 +598,10 @@ fn compose(a: &Frame, b: &Frame) -> Frame {
     out
 }
 
-/// `a − b`.
-pub(crate) fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-/// `a · b`.
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-/// `a × b`.
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-/// Euclidean length of `a`.
-pub(crate) fn norm(a: [f64; 3]) -> f64 {
-    dot(a, a).sqrt()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::tasks::bin_picking::geometry::dot;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 

@@ -8,6 +8,7 @@
 //! and inverse kinematics that holds the tool [`TOOL_TILT_DEG`] from vertical.
 
 pub mod cell;
+mod geometry;
 pub mod kuka;
 
 use crate::core::{ActionBounds, InRegion, InverseModel, Plant, Rollout, Softmax, SoftmaxNorm};
@@ -18,9 +19,8 @@ use crate::evaluation::TestSet;
 use crate::learners::InputScaling;
 use crate::tasks::via_points::EXTRA_STEPS;
 use cell::Cell;
-use kuka::{
-    DOF, IkParams, Lwr4, SHOULDER_HEIGHT, ToolGoal, joint_bounds, norm, sub, within_limits,
-};
+use geometry::{norm, sub, unit};
+use kuka::{DOF, IkParams, Lwr4, SHOULDER_HEIGHT, ToolGoal, joint_bounds, within_limits};
 
 /// The start posture of every motion, in degrees (SPEC 3): the arm turned to the left of the
 /// bin (+y), elbow bent, tool pointing down.
@@ -475,12 +475,6 @@ fn locate(lengths: &[f64], t: f64) -> (usize, f64) {
         rest -= l;
     }
     (0, 0.0)
-}
-
-/// `a / |a|`.
-fn unit(a: [f64; 3]) -> [f64; 3] {
-    let n = norm(a);
-    [a[0] / n, a[1] / n, a[2] / n]
 }
 
 #[cfg(test)]

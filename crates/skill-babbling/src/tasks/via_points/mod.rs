@@ -1,16 +1,19 @@
 //! The via-point task of Sect. 5.2: a DMP whose parameters are the action, and whose positions
 //! at the demonstration's via-point steps are the outcome.
+//!
+//! The built-in demonstrations are in [`demos`], the via points of a demonstration are found by
+//! [`extraction`]; both are re-exported here.
 
 pub mod demos;
+pub mod extraction;
 
 use crate::core::{InRegion, Plant, Rollout, Softmax, SoftmaxNorm, Trajectory};
 use crate::dmp::{Dmp, DmpParams, jerk_flat};
 use crate::error::{Result, check};
 use crate::evaluation::TestSet;
 
-pub use demos::{
-    DEMO_LEN, Minimum, Shape, ViaPoint, builtin_demo, minima, prominent_minima, speed, via_points,
-};
+pub use demos::{DEMO_LEN, Shape, builtin_demo};
+pub use extraction::{Minimum, ViaPoint, minima, prominent_minima, speed, via_points};
 
 /// Extra steps a rollout runs past the demonstration's length (Sect. 5: K + 30).
 pub const EXTRA_STEPS: usize = 30;

@@ -1,0 +1,378 @@
+//! The weighted recursive least-squares update of the ELM's read-out (Appendix of the paper):
+//! per sample or for all samples of an episode at once. `P` is stored as `c · P̂`; see the
+//! [module docs](super).
+
+use super::kernels::dot;
+use super::{Elm, RlsRule};
+use crate::core::Samples;
+use faer::linalg::matmul::matmul;
+use faer::{Accum, MatMut, MatRef, Par};
+
+impl Elm {
+    /// The per-sample update: u = P̂ h, then rank-one downdates of `P̂` and `W_out`.
+    pub(super) fn learn_sequential(&mut self, samples: &Samples) {
+        let (h, n) = (self.params.hidden, self.output_dim);
+        let lambda = self.params.forgetting;
+        let mut hv = vec![0.0; h];
+        let mut u = vec![0.0; h];
+        let mut resid = vec![0.0; n];
+        for s in 0..samples.len() {
+            let w = samples.weight(s);
+            self.hidden_into(samples.input(s), &mut hv);
+            // u = P̂ h; P̂ is symmetric, so column i is row i.
+            for (i, ui) in u.iter_mut().enumerate() {
+                *ui = dot(&self.p[i * h..(i + 1) * h], &hv);
+            }
+            let c = self.p_scale;
+            let q = c * dot(&hv, &u);
+            let (beta, omega) = match self.params.rule {
+                RlsRule::Weighted => (w / (lambda + w * q), 1.0),
+                RlsRule::PaperLiteral => (1.0 / (lambda + q), w),
+            };
+            for (j, r) in resid.iter_mut().enumerate() {
+                let col = &self.w_out[j * h..(j + 1) * h];
+                *r = samples.output(s)[j] - dot(col, &hv);
+            }
+            // W += ω β (P h) rᵀ with P h = c u.
+            for (j, r) in resid.iter().enumerate() {
+                let f = omega * beta * c * r;
+                for (wk, uk) in self.w_out[j * h..(j + 1) * h].iter_mut().zip(&u) {
+                    *wk += f * uk;
+                }
+            }
+            // P_new = (P − β (Ph)(Ph)ᵀ) / λ = (c/λ) (P̂ − s sᵀ) with s = √(β c) u.
+            let f = (beta * c).sqrt();
+            u.iter_mut().for_each(|v| *v *= f);
+            for (j, col) in self.p.chunks_exact_mut(h).enumerate() {
+                let uj = u[j];
+                col.iter_mut().zip(&u).for_each(|(pij, ui)| *pij -= ui * uj);
+            }
+            self.p_scale = c / lambda;
+            self.renormalise();
+        }
+    }
+
+    /// All samples of an episode at once, equal to the sequential rule up to rounding.
+    ///
+    /// With `v_k = P_k h_k`, `P_k = λ^{-k} P_0 − Σ_{j<k} λ^{-(k-j)} β_j v_j v_jᵀ`, so every `v_k`
+    /// follows from `U = P_0 H` and the earlier `v_j`: `P` is read by one product and written
+    /// by one rank-R update, and the recursion costs only O(R² H).
+    pub(super) fn learn_batch(&mut self, samples: &Samples) {
+        let (h, nout, r) = (self.params.hidden, self.output_dim, samples.len());
+        let lambda = self.params.forgetting;
+        let c = self.p_scale;
+
+        // Column-major H × R buffers: hidden activations and, in place of U, the vectors v_k.
+        let mut hm = vec![0.0; h * r];
+        for (s, col) in hm.chunks_exact_mut(h).enumerate() {
+            self.hidden_into(samples.input(s), col);
+        }
+        let mut v = vec![0.0; h * r];
+        {
+            let p = MatRef::from_column_major_slice(&self.p, h, h);
+            let hmat = MatRef::from_column_major_slice(&hm, h, r);
+            let mut u = MatMut::from_column_major_slice_mut(&mut v, h, r);
+            matmul(u.as_mut(), Accum::Replace, p, hmat, c, Par::Seq);
+        }
+        // Residuals of the model before this episode, E = Y − Hᵀ W_0 (R × N, column-major);
+        // row k becomes r_k, the residual sample k meets in the sequential rule.
+        let mut e = vec![0.0; r * nout];
+        matmul(
+            MatMut::from_column_major_slice_mut(&mut e, r, nout),
+            Accum::Replace,
+            MatRef::from_column_major_slice(&hm, h, r).transpose(),
+            MatRef::from_column_major_slice(&self.w_out, h, nout),
+            -1.0,
+            Par::Seq,
+        );
+        for k in 0..r {
+            for (o, y) in samples.output(k).iter().enumerate() {
+                e[k + o * r] += y;
+            }
+        }
+
+        let mut beta = vec![0.0; r];
+        let mut step = vec![0.0; r]; // ω_k β_k: the read-out step of sample k
+        let mut inv_lam = 1.0; // λ^{-k}
+        for k in 0..r {
+            let (done, rest) = v.split_at_mut(k * h);
+            let vk = &mut rest[..h];
+            let hk = &hm[k * h..(k + 1) * h];
+            if k > 0 {
+                vk.iter_mut().for_each(|x| *x *= inv_lam);
+            }
+            let mut lam_j = inv_lam; // λ^{-(k-j)}, from j = 0
+            for j in 0..k {
+                let vj = &done[j * h..(j + 1) * h];
+                let vh = dot(vj, hk);
+                let f = lam_j * beta[j] * vh;
+                vk.iter_mut().zip(vj).for_each(|(a, b)| *a -= f * b);
+                for o in 0..nout {
+                    e[k + o * r] -= step[j] * vh * e[j + o * r];
+                }
+                lam_j *= lambda;
+            }
+            let q = dot(hk, vk);
+            let w = samples.weight(k);
+            (beta[k], step[k]) = match self.params.rule {
+                RlsRule::Weighted => (w / (lambda + w * q), w / (lambda + w * q)),
+                RlsRule::PaperLiteral => (1.0 / (lambda + q), w / (lambda + q)),
+            };
+            inv_lam /= lambda;
+        }
+
+        // W_R = W_0 + V diag(ω β) R.
+        for k in 0..r {
+            for o in 0..nout {
+                e[k + o * r] *= step[k];
+            }
+        }
+        matmul(
+            MatMut::from_column_major_slice_mut(&mut self.w_out, h, nout),
+            Accum::Add,
+            MatRef::from_column_major_slice(&v, h, r),
+            MatRef::from_column_major_slice(&e, r, nout),
+            1.0,
+            Par::Seq,
+        );
+        // P_R = λ^{-R} (P_0 − Z Zᵀ), Z = V diag(√(λ^k β_k)).
+        let mut lam_k = 1.0;
+        for (k, vk) in v.chunks_exact_mut(h).enumerate() {
+            let f = (beta[k] * lam_k).sqrt();
+            vk.iter_mut().for_each(|x| *x *= f);
+            lam_k *= lambda;
+        }
+        let z = MatRef::from_column_major_slice(&v, h, r);
+        matmul(
+            MatMut::from_column_major_slice_mut(&mut self.p, h, h),
+            Accum::Add,
+            z,
+            z.transpose(),
+            -1.0 / c,
+            Par::Seq,
+        );
+        self.p_scale = c * inv_lam;
+        self.renormalise();
+    }
+
+    /// Folds an extreme scale factor back into `P̂` (needed only after ~10^8 samples with λ < 1).
+    fn renormalise(&mut self) {
+        if !(1e-100..=1e100).contains(&self.p_scale) {
+            let c = self.p_scale;
+            self.p.iter_mut().for_each(|v| *v *= c);
+            self.p_scale = 1.0;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::tests::elm;
+    use super::super::{ElmParams, RlsRule, RlsUpdate};
+    use crate::core::{BabbleRng, InverseModel, Samples};
+    use rand::{RngExt, SeedableRng};
+
+    /// Random data in batches: `(x, y, w)` with x ∈ R², y ∈ R³, w ∈ (0, 1].
+    fn data(seed: u64, batches: usize, per_batch: usize) -> Vec<Samples> {
+        let mut rng = BabbleRng::seed_from_u64(seed);
+        (0..batches)
+            .map(|_| {
+                let mut s = Samples::new(2, 3);
+                for _ in 0..per_batch {
+                    let x: [f64; 2] = [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
+                    let y = [
+                        x[0] + x[1] * x[1],
+                        (3.0 * x[0]).sin(),
+                        rng.random_range(-0.5..0.5),
+                    ];
+                    s.push(&x, &y, rng.random_range(0.01..=1.0));
+                }
+                s
+            })
+            .collect()
+    }
+
+    /// Relative difference of two matrices in the Frobenius norm, `‖a − b‖ / ‖b‖`.
+    fn rel_diff(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
+        let diff: f64 = a
+            .iter()
+            .flatten()
+            .zip(b.iter().flatten())
+            .map(|(x, y)| (x - y) * (x - y))
+            .sum();
+        let norm: f64 = b.iter().flatten().map(|y| y * y).sum();
+        (diff / norm).sqrt()
+    }
+
+    /// Solves `A X = B` by Gaussian elimination with partial pivoting (tests only).
+    fn solve(mut a: Vec<Vec<f64>>, mut b: Vec<Vec<f64>>) -> Vec<Vec<f64>> {
+        let n = a.len();
+        for col in 0..n {
+            let piv = (col..n)
+                .max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))
+                .unwrap();
+            a.swap(col, piv);
+            b.swap(col, piv);
+            for row in col + 1..n {
+                let f = a[row][col] / a[col][col];
+                for k in col..n {
+                    a[row][k] -= f * a[col][k];
+                }
+                for k in 0..b[row].len() {
+                    b[row][k] -= f * b[col][k];
+                }
+            }
+        }
+        for col in (0..n).rev() {
+            for k in 0..b[col].len() {
+                let s: f64 = (col + 1..n).map(|j| a[col][j] * b[j][k]).sum();
+                b[col][k] = (b[col][k] - s) / a[col][col];
+            }
+        }
+        b
+    }
+
+    #[test]
+    fn weighted_rule_equals_batch_weighted_ridge() {
+        for update in [RlsUpdate::Batch, RlsUpdate::Sequential] {
+            let params = ElmParams {
+                hidden: 40,
+                forgetting: 1.0,
+                update,
+                ..ElmParams::default()
+            };
+            let mut model = elm(params.clone());
+            let batches = data(11, 6, 10);
+            for b in &batches {
+                model.learn(b);
+            }
+            // Normal equations of (6) with the first sample's ε ridge:
+            // (ε I + h1 h1ᵀ + Σ w h hᵀ) W = h1 y1ᵀ + Σ w h yᵀ.
+            let h = params.hidden;
+            let mut a = vec![vec![0.0; h]; h];
+            let mut rhs = vec![vec![0.0; 3]; h];
+            for (i, row) in a.iter_mut().enumerate() {
+                row[i] = params.epsilon;
+            }
+            let mut hv = vec![0.0; h];
+            let mut add = |x: &[f64], y: &[f64], w: f64, hv: &mut Vec<f64>| {
+                model.hidden_into(x, hv);
+                for i in 0..h {
+                    for j in 0..h {
+                        a[i][j] += w * hv[i] * hv[j];
+                    }
+                    for j in 0..3 {
+                        rhs[i][j] += w * hv[i] * y[j];
+                    }
+                }
+            };
+            add(&[0.2, -0.3], &[0.1, 0.5, -0.2], 1.0, &mut hv);
+            for b in &batches {
+                for s in 0..b.len() {
+                    add(b.input(s), b.output(s), b.weight(s), &mut hv);
+                }
+            }
+            let expected = solve(a.clone(), rhs);
+            let diff = rel_diff(&model.read_out(), &expected);
+            assert!(
+                diff < 1e-6,
+                "{update:?}: W differs from the ridge solution by {diff:e} (relative)"
+            );
+            // P is the inverse of the information matrix: P A = I.
+            let p = model.correlation_inverse();
+            let mut worst = 0.0_f64;
+            for i in 0..h {
+                for j in 0..h {
+                    let pa: f64 = (0..h).map(|k| p[i][k] * a[k][j]).sum();
+                    worst = worst.max((pa - if i == j { 1.0 } else { 0.0 }).abs());
+                }
+            }
+            assert!(worst < 1e-6, "{update:?}: |P A − I| = {worst:e}");
+        }
+    }
+
+    #[test]
+    fn batch_equals_sequential_for_both_rules() {
+        for rule in [RlsRule::Weighted, RlsRule::PaperLiteral] {
+            for forgetting in [1.0 - 1e-6, 0.99] {
+                let params = ElmParams {
+                    rule,
+                    forgetting,
+                    ..ElmParams::default()
+                };
+                let mut batch = elm(ElmParams {
+                    update: RlsUpdate::Batch,
+                    ..params.clone()
+                });
+                let mut seq = elm(ElmParams {
+                    update: RlsUpdate::Sequential,
+                    ..params
+                });
+                for b in data(5, 20, 10) {
+                    batch.learn(&b);
+                    seq.learn(&b);
+                }
+                let dw = rel_diff(&batch.read_out(), &seq.read_out());
+                let dp = rel_diff(&batch.correlation_inverse(), &seq.correlation_inverse());
+                assert!(dw < 1e-10, "{rule:?} λ={forgetting}: W differs by {dw:e}");
+                assert!(dp < 1e-10, "{rule:?} λ={forgetting}: P differs by {dp:e}");
+                assert!(
+                    batch.is_symmetric() && seq.is_symmetric(),
+                    "P lost its symmetry"
+                );
+            }
+        }
+    }
+
+    /// The Appendix's equations on a dense `P`, as printed: the reference for both rules.
+    #[test]
+    fn sequential_matches_textbook_rls() {
+        for rule in [RlsRule::Weighted, RlsRule::PaperLiteral] {
+            let params = ElmParams {
+                hidden: 25,
+                rule,
+                forgetting: 0.99,
+                update: RlsUpdate::Sequential,
+                ..ElmParams::default()
+            };
+            let mut model = elm(params.clone());
+            let h = params.hidden;
+            let mut p = model.correlation_inverse();
+            let mut w = model.read_out();
+            let mut hv = vec![0.0; h];
+            for b in data(9, 5, 8) {
+                model.learn(&b);
+                for s in 0..b.len() {
+                    model.hidden_into(b.input(s), &mut hv);
+                    let ph: Vec<f64> = (0..h)
+                        .map(|i| (0..h).map(|k| p[i][k] * hv[k]).sum())
+                        .collect();
+                    let q: f64 = hv.iter().zip(&ph).map(|(a, b)| a * b).sum();
+                    let wt = b.weight(s);
+                    let (kappa_scale, step) = match rule {
+                        RlsRule::Weighted => (wt / (0.99 + wt * q), 1.0),
+                        RlsRule::PaperLiteral => (1.0 / (0.99 + q), wt),
+                    };
+                    let kappa: Vec<f64> = ph.iter().map(|v| v * kappa_scale).collect();
+                    for j in 0..3 {
+                        let pred: f64 = (0..h).map(|k| w[k][j] * hv[k]).sum();
+                        let e = b.output(s)[j] - pred;
+                        for k in 0..h {
+                            w[k][j] += step * kappa[k] * e;
+                        }
+                    }
+                    for i in 0..h {
+                        for k in 0..h {
+                            p[i][k] = (p[i][k] - kappa[i] * ph[k]) / 0.99;
+                        }
+                    }
+                }
+            }
+            assert!(rel_diff(&model.read_out(), &w) < 1e-10, "{rule:?}");
+            assert!(
+                rel_diff(&model.correlation_inverse(), &p) < 1e-10,
+                "{rule:?}"
+            );
+        }
+    }
+}
