@@ -2,8 +2,8 @@
 //! demonstration (R. F. Reinhart, Autonomous Robots 2017).
 //!
 //! [`core`] holds Algorithm 1 and the traits of its components and knows no task;
-//! [`learners`] the paper's inverse models; [`dmp`] movement primitives; [`evaluation`] and
-//! [`metrics`] the evaluation measures; [`tasks`] the paper's plants with their test sets;
+//! [`learners`] the paper's inverse models; [`dmp`] movement primitives; [`evaluation`] the evaluator
+//! of a run and the evaluation measures; [`tasks`] the paper's plants with their test sets;
 //! [`experiments`] the paper's experiments as values, run folders, trials and saved skills.
 //!
 //! # Quickstart: your own plant, driven through ask and tell
@@ -52,7 +52,7 @@
 //! ```
 //!
 //! With a [`core::Plant`], [`core::SkillBabbler::run`] is that loop, with observers for
-//! evaluation, logs and checkpoints; [`experiments::Experiment`] assembles the paper's
+//! evaluation, logs and checkpoints; `experiments::Experiment` assembles the paper's
 //! experiments.
 
 #![warn(missing_docs)]
@@ -60,13 +60,12 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod core;
-pub mod coverage;
 pub mod dmp;
 pub mod error;
 pub mod evaluation;
+#[cfg(feature = "experiments")]
 pub mod experiments;
 pub mod learners;
-pub mod metrics;
 pub mod tasks;
 
 pub use error::{Error, Result};

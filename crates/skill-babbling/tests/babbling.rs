@@ -383,7 +383,9 @@ fn binding_types_are_send_and_sync() {
     fn send_sync<T: Send + Sync>() {}
     send_sync::<skill_babbling::learners::Babbler>();
     send_sync::<skill_babbling::learners::AnyModel>();
+    #[cfg(feature = "experiments")]
     send_sync::<skill_babbling::experiments::Experiment>();
+    #[cfg(feature = "experiments")]
     send_sync::<skill_babbling::experiments::Skill>();
     send_sync::<skill_babbling::core::Proposal>();
     send_sync::<skill_babbling::evaluation::Evaluator>();

@@ -20,8 +20,8 @@ use skill_babbling::experiments::run::Snapshot;
 use skill_babbling::experiments::scaling::{DofResult, LearnerScaling, Scaling, Threshold};
 use skill_babbling::experiments::skill::Skill;
 use skill_babbling::experiments::trials::{self, Aggregate, experiment_in};
-use skill_babbling::tasks::handwriting::ViaPointTask;
 use skill_babbling::tasks::planar_arm::{ArmHeight, PlanarArm, paper_test_sets};
+use skill_babbling::tasks::via_points::ViaPointTask;
 use std::path::{Path, PathBuf};
 
 /// A data series of a band plot: median line with a 25-75 % band, as `(x, median, p25, p75)`.

@@ -8,8 +8,8 @@ use crate::core::{
     BabblingParams, Check, Criterion, Direction, Feasible, GaussianNoise, InverseModel, Plant,
     Prototypes, Valid,
 };
-use crate::coverage::WorkspaceCoverage;
 use crate::error::Result;
+use crate::evaluation::coverage::WorkspaceCoverage;
 use crate::evaluation::{Evaluation, Evaluator, MetricKey, RolloutMetric, TestSet};
 use crate::learners::{AnyLearner, Babbler};
 use crate::tasks::planar_arm::{ArmHeight, PlanarArm, height_targets, paper_workspace};

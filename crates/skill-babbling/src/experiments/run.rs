@@ -10,9 +10,9 @@ use crate::core::{
     StopRule, Valid, WorkspaceModel,
 };
 use crate::error::{Error, Result};
+use crate::evaluation::metrics::{ErrorStats, error_stats};
 use crate::evaluation::{Evaluation, EvaluationLog};
 use crate::learners::{AnyModel, Babbler};
-use crate::metrics::{ErrorStats, error_stats};
 use serde::{Deserialize, Serialize};
 use std::fs::File;
 use std::io::{BufRead, BufReader, BufWriter, Write};

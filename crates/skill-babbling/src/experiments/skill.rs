@@ -7,9 +7,9 @@ use super::files::{read_json, write_json};
 use super::tasks::{bin_task, via_task};
 use crate::core::{InverseModel, Prototypes, Rows, WorkspaceModel, predict_clipped};
 use crate::error::{Error, Result};
+use crate::evaluation::metrics::{execute, outcome_error};
 use crate::learners::AnyModel;
-use crate::metrics::{execute, outcome_error};
-use crate::tasks::kuka;
+use crate::tasks::bin_picking::kuka;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 

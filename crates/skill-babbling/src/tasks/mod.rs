@@ -1,9 +1,8 @@
 //! The paper's tasks: plants with their criteria, test sets and evaluation.
 
-pub mod bin_cell;
+#[cfg(feature = "bin-picking")]
 pub mod bin_picking;
-pub mod handwriting;
-pub mod kuka;
+#[cfg(feature = "lasa")]
 pub mod lasa;
 pub mod planar_arm;
 pub mod via_points;

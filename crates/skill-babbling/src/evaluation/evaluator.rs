@@ -3,13 +3,15 @@
 //! It only queries the model and executes actions on the plant: it never trains the model and
 //! never touches the run's random stream, so evaluating does not change the run.
 
+use super::coverage::WorkspaceCoverage;
+#[cfg(feature = "coverage")]
+use super::coverage::reach_coverage;
+use super::metrics::{ErrorStats, error_stats, outcome_error};
 use crate::core::{
     Control, EpisodeReport, Frequency, InverseModel, Observer, Plant, Rollout, Rows, SkillBabbler,
     WorkspaceModel, predict_clipped,
 };
-use crate::coverage::{WorkspaceCoverage, reach_coverage};
 use crate::error::{Result, check};
-use crate::metrics::{ErrorStats, error_stats, outcome_error};
 use serde::{Deserialize, Serialize};
 use std::borrow::Cow;
 use std::collections::BTreeMap;
@@ -119,7 +121,8 @@ pub struct SetEvaluation {
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub rollout_metrics: BTreeMap<MetricKey, f64>,
     /// Coverage C of Sect. 4.2.1: alpha-shape area of the targets reached with an error below
-    /// [`REACHED`] over that of all targets (2-D test grids only).
+    /// [`REACHED`] over that of all targets (2-D test grids only, and only with the `coverage`
+    /// feature).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub coverage: Option<f64>,
 }
@@ -316,8 +319,10 @@ impl Evaluator {
                     }
                 })
                 .collect();
+            #[cfg(feature = "coverage")]
             let two_d =
                 s.targets.iter().all(|t| t.len() == 2) && s.spacing > 0.0 && s.point_dim.is_none();
+            #[cfg(feature = "coverage")]
             let alpha = ALPHA_PER_SPACING * s.spacing;
             sets.push(SetEvaluation {
                 name: s.name.clone(),
@@ -330,9 +335,12 @@ impl Evaluator {
                     .map(|(m, sum)| (m.name.clone(), sum / s.targets.len() as f64))
                     .collect(),
                 // A grid whose alpha shape has no area has no coverage to report.
+                #[cfg(feature = "coverage")]
                 coverage: two_d
                     .then(|| reach_coverage(&s.targets, &errors, REACHED, alpha).ok())
                     .flatten(),
+                #[cfg(not(feature = "coverage"))]
+                coverage: None,
             });
         }
         let workspace_coverage = match (&self.workspace, workspace) {

@@ -7,17 +7,20 @@
 //! the start posture over the bin's left wall (+y) into the bin, minimum-jerk timing per segment,
 //! and inverse kinematics that holds the tool [`TOOL_TILT_DEG`] from vertical.
 
+pub mod cell;
+mod geometry;
+pub mod kuka;
+
 use crate::core::{ActionBounds, InRegion, InverseModel, Plant, Rollout, Softmax, SoftmaxNorm};
 use crate::core::{Criterion, Trajectory};
 use crate::dmp::{Dmp, DmpParams};
 use crate::error::{Error, Result};
 use crate::evaluation::TestSet;
 use crate::learners::InputScaling;
-use crate::tasks::bin_cell::Cell;
-use crate::tasks::handwriting::EXTRA_STEPS;
-use crate::tasks::kuka::{
-    DOF, IkParams, Lwr4, SHOULDER_HEIGHT, ToolGoal, joint_bounds, norm, sub, within_limits,
-};
+use crate::tasks::via_points::EXTRA_STEPS;
+use cell::Cell;
+use geometry::{norm, sub, unit};
+use kuka::{DOF, IkParams, Lwr4, SHOULDER_HEIGHT, ToolGoal, joint_bounds, within_limits};
 
 /// Start posture of every motion, in degrees (docs/design.md §5): the arm turned to the left of the
 /// bin (+y), elbow bent, tool pointing down.
@@ -480,16 +483,10 @@ fn locate(lengths: &[f64], t: f64) -> (usize, f64) {
     (0, 0.0)
 }
 
-/// `a / |a|`.
-fn unit(a: [f64; 3]) -> [f64; 3] {
-    let n = norm(a);
-    [a[0] / n, a[1] / n, a[2] / n]
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::metrics::{execute, outcome_error};
+    use crate::evaluation::metrics::{execute, outcome_error};
 
     fn task() -> BinPicking {
         BinPicking::paper(&DmpParams::default()).unwrap()

@@ -1,0 +1,440 @@
+//! Extreme learning machine with weighted recursive least squares (Appendix of the paper).
+//!
+//! `y(x) = W_outᵀ σ(W_inp s(x) + b)`: random fixed input weights, a sigmoid hidden layer of H
+//! neurons and a linear read-out learned by RLS. The inverse correlation matrix `P` is stored
+//! as `c · P̂`: the scalar absorbs the forgetting factor without a pass over the matrix. Every
+//! update of `P̂` subtracts `Σ_k s_k s_kᵀ` with products `s_ik s_jk` that are the same for
+//! `(i, j)` and `(j, i)`, so `P` stays exactly symmetric without a symmetrising pass (a
+//! triangle-only update was measured 2.5× slower, because `P H` then needs two triangular products).
+
+mod kernels;
+mod rls;
+
+use crate::core::{BabbleRng, Check, InverseModel, Learner, Samples, Valid};
+use crate::error::{Error, Result, check};
+use kernels::{clear_upper_simd_state, dot, sigmoid_in_place};
+use rand::RngExt;
+use serde::{Deserialize, Serialize};
+
+/// Which recursive least-squares rule updates the read-out (Appendix, docs/design.md §2).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RlsRule {
+    /// `κ = w P h / (λ + w hᵀ P h)`: minimises the weighted error (6), as the paper asks.
+    #[default]
+    Weighted,
+    /// The Appendix as printed: the weight scales only the read-out step, `P` shrinks as if
+    /// every weight were 1. Stalls where most weights are small.
+    PaperLiteral,
+}
+
+/// How the samples of one episode are learned; both give the same result to rounding.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RlsUpdate {
+    /// All samples at once: two H×H×R products and an R×R recurrence (faster).
+    #[default]
+    Batch,
+    /// One rank-one update per sample, as in the Appendix.
+    Sequential,
+}
+
+/// An affine map of the inputs onto about [−1, 1] before the hidden layer: `(x − centre) / half_width`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InputScaling {
+    /// Centre of the task region.
+    pub centre: Vec<f64>,
+    /// Half the extent of the region per dimension (> 0).
+    pub half_width: Vec<f64>,
+}
+
+/// Settings of the ELM learner; the defaults are the paper's (Sect. 4.1.1).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ElmParams {
+    /// H, hidden neurons (≥ 1).
+    pub hidden: usize,
+    /// Input weights are drawn from U[−a, a] (a > 0; the paper: 2, or 2/V for V via points).
+    pub input_range: f64,
+    /// Biases are drawn from U[−b, b] (b ≥ 0; the paper: 1).
+    pub bias_range: f64,
+    /// ε, ridge of the first sample's `P1 = (h hᵀ + ε I)⁻¹` (> 0).
+    pub epsilon: f64,
+    /// λ, forgetting factor in (0, 1]; 1 forgets nothing.
+    pub forgetting: f64,
+    /// The RLS rule.
+    pub rule: RlsRule,
+    /// Batch or per-sample update.
+    pub update: RlsUpdate,
+    /// Optional input scaling `s(x)`; identity when absent.
+    pub input_scaling: Option<InputScaling>,
+}
+
+impl Default for ElmParams {
+    fn default() -> Self {
+        ElmParams {
+            hidden: 250,
+            input_range: 2.0,
+            bias_range: 1.0,
+            epsilon: 1e-3,
+            forgetting: 1.0 - 1e-6,
+            rule: RlsRule::Weighted,
+            update: RlsUpdate::Batch,
+            input_scaling: None,
+        }
+    }
+}
+
+impl Check for ElmParams {
+    fn check_ref(&self) -> Result<()> {
+        check::at_least("elm.hidden", self.hidden, 1)?;
+        check::positive("elm.input_range", self.input_range)?;
+        check::non_negative("elm.bias_range", self.bias_range)?;
+        check::positive("elm.epsilon", self.epsilon)?;
+        if !(self.forgetting > 0.0 && self.forgetting <= 1.0) {
+            return Err(Error::setting(
+                "elm.forgetting",
+                self.forgetting,
+                "in (0, 1]",
+            ));
+        }
+        if let Some(s) = &self.input_scaling {
+            if s.centre.len() != s.half_width.len() {
+                return Err(Error::dimension(
+                    "elm.input_scaling.half_width",
+                    s.centre.len(),
+                    s.half_width.len(),
+                ));
+            }
+            check::finite("elm.input_scaling.centre", &s.centre)?;
+            for (i, h) in s.half_width.iter().enumerate() {
+                check::positive(&format!("elm.input_scaling.half_width[{i}]"), *h)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A trained extreme learning machine; see the [module docs](self).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Elm {
+    params: ElmParams,
+    input_dim: usize,
+    output_dim: usize,
+    /// H × M, column-major: column m holds every neuron's weight of input m.
+    w_inp: Vec<f64>,
+    bias: Vec<f64>,
+    /// H × N, column-major: column j is the read-out of output j.
+    w_out: Vec<f64>,
+    /// H × H column-major, symmetric. `P = p_scale · p`.
+    p: Vec<f64>,
+    p_scale: f64,
+    samples_seen: u64,
+}
+
+impl Learner for Valid<ElmParams> {
+    type Model = Elm;
+
+    fn init(&self, x_ini: &[f64], y_ini: &[f64], rng: &mut BabbleRng) -> Result<Elm> {
+        Elm::new(self.clone(), x_ini, y_ini, rng)
+    }
+}
+
+impl Elm {
+    /// An ELM with random hidden layer drawn from `rng`, initialised on the pair `(x1, y1)`:
+    /// `P1 = (h hᵀ + ε I)⁻¹`, `W1 = P1 h y1ᵀ`.
+    pub fn new(
+        params: Valid<ElmParams>,
+        x1: &[f64],
+        y1: &[f64],
+        rng: &mut BabbleRng,
+    ) -> Result<Self> {
+        let params = params.into_inner();
+        let (m, n, h) = (x1.len(), y1.len(), params.hidden);
+        check::at_least("input dimension", m, 1)?;
+        check::at_least("output dimension", n, 1)?;
+        check::finite("initial outcome", x1)?;
+        check::finite("initial action", y1)?;
+        if let Some(s) = &params.input_scaling {
+            if s.centre.len() != m {
+                return Err(Error::dimension(
+                    "elm.input_scaling.centre",
+                    m,
+                    s.centre.len(),
+                ));
+            }
+        }
+        let a = params.input_range;
+        // Drawn neuron by neuron, stored input by input (so the hidden layer is a sum of axpys).
+        let drawn: Vec<f64> = (0..h * m).map(|_| rng.random_range(-a..=a)).collect();
+        let w_inp = (0..m)
+            .flat_map(|i| (0..h).map(move |k| (k, i)))
+            .map(|(k, i)| drawn[k * m + i])
+            .collect();
+        let b = params.bias_range;
+        let bias = (0..h)
+            .map(|_| {
+                if b > 0.0 {
+                    rng.random_range(-b..=b)
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let mut elm = Elm {
+            params,
+            input_dim: m,
+            output_dim: n,
+            w_inp,
+            bias,
+            w_out: vec![0.0; h * n],
+            p: vec![0.0; h * h],
+            p_scale: 1.0,
+            samples_seen: 1,
+        };
+        let mut hv = vec![0.0; h];
+        elm.hidden_into(x1, &mut hv);
+        // Sherman-Morrison: (h hᵀ + εI)⁻¹ = (I − h hᵀ / (ε + hᵀh)) / ε, and then P1 h = h / (ε + hᵀh).
+        let eps = elm.params.epsilon;
+        let denom = eps + hv.iter().map(|v| v * v).sum::<f64>();
+        elm.p_scale = 1.0 / eps;
+        for j in 0..h {
+            for i in 0..h {
+                elm.p[i + j * h] = if i == j { 1.0 } else { 0.0 }
+                    - (hv[i] / denom.sqrt()) * (hv[j] / denom.sqrt());
+            }
+        }
+        for (j, yj) in y1.iter().enumerate() {
+            for k in 0..h {
+                elm.w_out[k + j * h] = hv[k] * yj / denom;
+            }
+        }
+        Ok(elm)
+    }
+
+    /// The settings this model was made with.
+    pub fn params(&self) -> &ElmParams {
+        &self.params
+    }
+
+    /// Samples learned so far, the initial one included.
+    pub fn samples_seen(&self) -> u64 {
+        self.samples_seen
+    }
+
+    /// Hidden activations `h(x) = σ(W_inp s(x) + b)` into `out` (length H).
+    pub fn hidden_into(&self, x: &[f64], out: &mut [f64]) {
+        let m = self.input_dim;
+        let mut buf = [0.0; 16];
+        let xs: &[f64] = match &self.params.input_scaling {
+            Some(s) if m <= buf.len() => {
+                for i in 0..m {
+                    buf[i] = (x[i] - s.centre[i]) / s.half_width[i];
+                }
+                &buf[..m]
+            }
+            Some(_) => &scaled_input(x, self.params.input_scaling.as_ref())[..],
+            None => x,
+        };
+        let h = out.len();
+        out.copy_from_slice(&self.bias);
+        for (col, xi) in self.w_inp.chunks_exact(h).zip(xs) {
+            out.iter_mut().zip(col).for_each(|(o, w)| *o += w * xi);
+        }
+        sigmoid_in_place(out);
+    }
+
+    /// Whether `P` is exactly (bitwise) symmetric, for tests.
+    pub fn is_symmetric(&self) -> bool {
+        let h = self.params.hidden;
+        (0..h).all(|j| (j + 1..h).all(|i| self.p[i + j * h] == self.p[j + i * h]))
+    }
+
+    /// The inverse correlation matrix `P` (full, symmetric), for inspection and tests.
+    pub fn correlation_inverse(&self) -> Vec<Vec<f64>> {
+        let h = self.params.hidden;
+        (0..h)
+            .map(|i| (0..h).map(|j| self.p_scale * self.p[i + j * h]).collect())
+            .collect()
+    }
+
+    /// Read-out weights `W_out` as H rows of N values, for inspection and tests.
+    pub fn read_out(&self) -> Vec<Vec<f64>> {
+        let h = self.params.hidden;
+        (0..h)
+            .map(|k| {
+                (0..self.output_dim)
+                    .map(|j| self.w_out[k + j * h])
+                    .collect()
+            })
+            .collect()
+    }
+}
+
+fn scaled_input(x: &[f64], scaling: Option<&InputScaling>) -> Vec<f64> {
+    match scaling {
+        Some(s) => x
+            .iter()
+            .zip(&s.centre)
+            .zip(&s.half_width)
+            .map(|((v, c), h)| (v - c) / h)
+            .collect(),
+        None => x.to_vec(),
+    }
+}
+
+impl InverseModel for Elm {
+    fn input_dim(&self) -> usize {
+        self.input_dim
+    }
+
+    fn output_dim(&self) -> usize {
+        self.output_dim
+    }
+
+    fn predict_into(&self, x: &[f64], y: &mut [f64]) {
+        let h = self.params.hidden;
+        let mut buf = [0.0; 512];
+        let mut heap;
+        let hv: &mut [f64] = if h <= buf.len() {
+            &mut buf[..h]
+        } else {
+            heap = vec![0.0; h];
+            &mut heap
+        };
+        self.hidden_into(x, hv);
+        for (j, yj) in y.iter_mut().enumerate() {
+            *yj = dot(&self.w_out[j * h..(j + 1) * h], hv);
+        }
+    }
+
+    fn check(&self) -> Result<()> {
+        self.params.check_ref()?;
+        let (m, n, h) = (self.input_dim, self.output_dim, self.params.hidden);
+        let sizes = [
+            ("input weights", self.w_inp.len(), h * m),
+            ("biases", self.bias.len(), h),
+            ("read-out weights", self.w_out.len(), h * n),
+            ("P", self.p.len(), h * h),
+        ];
+        for (what, got, expected) in sizes {
+            if got != expected {
+                return Err(Error::IncompatibleState(format!(
+                    "ELM {what}: {got} values, expected {expected}"
+                )));
+            }
+        }
+        if m == 0 || n == 0 || !(self.p_scale.is_finite() && self.p_scale > 0.0) {
+            return Err(Error::IncompatibleState(
+                "ELM dimensions or P scale out of range".into(),
+            ));
+        }
+        if let Some(s) = &self.params.input_scaling {
+            if s.centre.len() != m {
+                return Err(Error::dimension(
+                    "elm.input_scaling.centre",
+                    m,
+                    s.centre.len(),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn learn(&mut self, samples: &Samples) {
+        if samples.is_empty() {
+            return;
+        }
+        match self.params.update {
+            RlsUpdate::Batch => self.learn_batch(samples),
+            RlsUpdate::Sequential => self.learn_sequential(samples),
+        }
+        self.samples_seen += samples.len() as u64;
+        clear_upper_simd_state();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    /// The model every test starts from (also the RLS tests'): H from `params`, first sample
+    /// `x = (0.2, −0.3)`, `y = (0.1, 0.5, −0.2)`.
+    pub(super) fn elm(params: ElmParams) -> Elm {
+        let mut rng = BabbleRng::seed_from_u64(3);
+        Elm::new(
+            params.check().unwrap(),
+            &[0.2, -0.3],
+            &[0.1, 0.5, -0.2],
+            &mut rng,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn first_sample_is_fitted() {
+        let model = elm(ElmParams::default());
+        let y = model.predict(&[0.2, -0.3]);
+        // W1 = P1 h y1ᵀ reproduces y1 up to the ε ridge: y = y1 · hᵀh / (ε + hᵀh).
+        for (a, b) in y.iter().zip([0.1, 0.5, -0.2]) {
+            assert!((a - b).abs() < 1e-4 * b.abs(), "{y:?}");
+        }
+    }
+
+    #[test]
+    fn input_scaling_is_applied() {
+        let scaled = ElmParams {
+            input_scaling: Some(InputScaling {
+                centre: vec![1.0, 2.0],
+                half_width: vec![0.5, 0.25],
+            }),
+            ..ElmParams::default()
+        };
+        let a = elm(scaled);
+        let b = elm(ElmParams::default());
+        let (mut ha, mut hb) = (vec![0.0; 250], vec![0.0; 250]);
+        a.hidden_into(&[1.25, 2.0], &mut ha);
+        b.hidden_into(&[0.5, 0.0], &mut hb);
+        assert_eq!(ha, hb);
+    }
+
+    #[test]
+    fn rejects_bad_settings() {
+        let bad = [
+            ElmParams {
+                hidden: 0,
+                ..ElmParams::default()
+            },
+            ElmParams {
+                epsilon: 0.0,
+                ..ElmParams::default()
+            },
+            ElmParams {
+                epsilon: -1.0,
+                ..ElmParams::default()
+            },
+            ElmParams {
+                forgetting: 0.0,
+                ..ElmParams::default()
+            },
+            ElmParams {
+                forgetting: 1.5,
+                ..ElmParams::default()
+            },
+            ElmParams {
+                forgetting: f64::NAN,
+                ..ElmParams::default()
+            },
+            ElmParams {
+                input_range: f64::INFINITY,
+                ..ElmParams::default()
+            },
+        ];
+        for p in bad {
+            let err = p.check().unwrap_err().to_string();
+            assert!(err.contains("elm."), "{err}");
+        }
+    }
+}
