@@ -391,3 +391,70 @@ fn binding_types_are_send_and_sync() {
     send_sync::<skill_babbling::evaluation::Evaluator>();
     send_sync::<Arc<dyn Plant>>();
 }
+
+/// A criterion that fails on its n-th call, as a criterion written in Python may raise.
+struct FailsOnce(std::sync::atomic::AtomicUsize);
+
+impl skill_babbling::core::Criterion for FailsOnce {
+    fn name(&self) -> &str {
+        "fails-once"
+    }
+    fn weigh(
+        &self,
+        _episode: &skill_babbling::core::EpisodeView<'_>,
+        weights: &mut [f64],
+    ) -> skill_babbling::Result<()> {
+        if self.0.fetch_add(1, std::sync::atomic::Ordering::Relaxed) == 5 {
+            return Err(skill_babbling::Error::Config("the criterion raised".into()));
+        }
+        weights.fill(1.0);
+        Ok(())
+    }
+}
+
+/// A failed `tell` (here: a criterion's error) leaves the proposal pending, and `cancel`
+/// returns the babbler to where it was before `ask`: the run then equals one without the
+/// failure.
+#[test]
+fn a_failed_episode_can_be_withdrawn_exactly() {
+    let plant = arm(10);
+    let build = || {
+        SkillBabbler::builder(
+            BabblingParams::new(10, 0.075).check().unwrap(),
+            ElmParams::default().check().unwrap(),
+            Prototypes::new(2, 0.1).unwrap(),
+            GaussianNoise::isotropic(0.2).unwrap(),
+        )
+        .criterion(FailsOnce(1000.into()))
+        .seed(3)
+        .start_on(&plant, plant.home_posture())
+        .unwrap()
+    };
+    let mut clean = build();
+    let clean: Vec<String> = (0..12)
+        .map(|_| record(&clean.step(&plant).unwrap()))
+        .collect();
+    let mut b = SkillBabbler::builder(
+        BabblingParams::new(10, 0.075).check().unwrap(),
+        ElmParams::default().check().unwrap(),
+        Prototypes::new(2, 0.1).unwrap(),
+        GaussianNoise::isotropic(0.2).unwrap(),
+    )
+    .criterion(FailsOnce(0.into()))
+    .seed(3)
+    .start_on(&plant, plant.home_posture())
+    .unwrap();
+    let mut got = Vec::new();
+    while got.len() < 12 {
+        match b.step(&plant) {
+            Ok(r) => got.push(record(&r)),
+            Err(e) => {
+                assert!(e.to_string().contains("the criterion raised"), "{e}");
+                assert!(b.pending().is_some(), "the proposal stays pending");
+                assert!(b.cancel());
+                assert!(!b.cancel(), "nothing left to withdraw");
+            }
+        }
+    }
+    assert_eq!(got, clean);
+}

@@ -83,6 +83,9 @@ pub struct BabblerState<G, W> {
     /// The proposal of an episode asked but not told.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pending: Option<Proposal>,
+    /// The random stream before that ask (to withdraw the proposal).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pending_rng: Option<BabbleRng>,
 }
 
 /// Runs skill babbling (Algorithm 1): the inverse model `G` and the workspace model `W`.
@@ -106,6 +109,8 @@ pub struct SkillBabbler<G, W> {
     y_ini: Vec<f64>,
     samples: Samples,
     pending: Option<Proposal>,
+    /// The random stream as it stood before the pending ask, for [`SkillBabbler::cancel`].
+    pending_rng: Option<BabbleRng>,
 }
 
 /// Assembles a [`SkillBabbler`] from its components; see [`SkillBabbler::builder`].
@@ -266,6 +271,7 @@ impl<L: Learner, W: WorkspaceModel> SkillBabblerBuilder<L, W> {
             y_ini,
             samples: Samples::new(m, n),
             pending: None,
+            pending_rng: None,
         })
     }
 }
@@ -291,6 +297,7 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
             return p.clone();
         }
         let start = Instant::now();
+        self.pending_rng = Some(self.rng.clone());
         let (m, n, r) = (self.outcome_dim(), self.action_dim(), self.params.rollouts);
         let seed_index = self.selection.select(&self.workspace, &mut self.rng);
         self.workspace.visit(seed_index);
@@ -324,6 +331,20 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
         };
         self.pending = Some(proposal.clone());
         proposal
+    }
+
+    /// Withdraws the pending proposal (a plant or a criterion that failed): the babbler returns
+    /// to exactly where it was before that `ask`, its random stream and the seed's age
+    /// included. Returns whether there was a proposal to withdraw.
+    pub fn cancel(&mut self) -> bool {
+        let Some(p) = self.pending.take() else {
+            return false;
+        };
+        self.workspace.unvisit(p.seed_index);
+        if let Some(rng) = self.pending_rng.take() {
+            self.rng = rng;
+        }
+        true
     }
 
     /// The proposal asked but not yet told, if any.
@@ -360,13 +381,13 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
                 got: ro.outcome.len(),
             });
         }
-        let p = self.pending.take().expect("checked above");
         // A non-finite action (a diverged model) or outcome (a failed execution) is never learned.
         let valid: Vec<bool> = rollouts
             .iter()
             .zip(p.actions.iter())
             .map(|(ro, y)| ro.outcome.iter().chain(y).all(|v| v.is_finite()))
             .collect();
+        // Weighing changes nothing, so a criterion's error leaves the proposal pending.
         let weights = self.weigh(&EpisodeView {
             seed_outcome: &p.seed,
             seed_action: &p.seed_action,
@@ -374,7 +395,9 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
             actions: &p.actions,
             rollouts: &rollouts,
             valid: &valid,
-        });
+        })?;
+        let p = self.pending.take().expect("checked above");
+        self.pending_rng = None;
 
         self.samples.clear();
         for i in (0..r).filter(|&i| weights[i] > 0.0) {
@@ -444,7 +467,7 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
     }
 
     /// The combined weights (5): the product of all criteria, 0 for invalid rollouts.
-    fn weigh(&self, view: &EpisodeView<'_>) -> Vec<f64> {
+    fn weigh(&self, view: &EpisodeView<'_>) -> Result<Vec<f64>> {
         let r = view.len();
         let mut weights: Vec<f64> = view
             .valid
@@ -453,7 +476,7 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
             .collect();
         let mut scratch = vec![0.0; r];
         for criterion in &self.criteria {
-            criterion.weigh(view, &mut scratch);
+            criterion.weigh(view, &mut scratch)?;
             for (w, s) in weights.iter_mut().zip(&scratch) {
                 // NaN fails `s > 0`: a broken criterion silences a rollout instead of poisoning it.
                 *w = if *s > 0.0 && s.is_finite() {
@@ -463,7 +486,7 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
                 };
             }
         }
-        weights
+        Ok(weights)
     }
 
     /// Runs episodes on `plant` until `stop` says so or an observer returns [`Control::Stop`].
@@ -553,6 +576,7 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
             model: self.model.clone(),
             workspace: self.workspace.clone(),
             pending: self.pending.clone(),
+            pending_rng: self.pending_rng.clone(),
         }
     }
 
@@ -598,6 +622,7 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
         self.model = state.model;
         self.workspace = state.workspace;
         self.pending = state.pending;
+        self.pending_rng = state.pending_rng;
         Ok(())
     }
 

@@ -40,15 +40,16 @@ pub trait Criterion: Send + Sync {
     /// Writes one weight per rollout into `weights` (same length as the episode).
     ///
     /// Entries of invalid rollouts may hold anything: they are zeroed afterwards. A negative or
-    /// non-finite weight counts as 0.
-    fn weigh(&self, episode: &EpisodeView<'_>, weights: &mut [f64]);
+    /// non-finite weight counts as 0. An error (a criterion written in another language that
+    /// raised) ends the episode's `tell` before anything is learned.
+    fn weigh(&self, episode: &EpisodeView<'_>, weights: &mut [f64]) -> crate::Result<()>;
 }
 
 impl<C: Criterion + ?Sized> Criterion for Box<C> {
     fn name(&self) -> &str {
         (**self).name()
     }
-    fn weigh(&self, episode: &EpisodeView<'_>, weights: &mut [f64]) {
+    fn weigh(&self, episode: &EpisodeView<'_>, weights: &mut [f64]) -> crate::Result<()> {
         (**self).weigh(episode, weights)
     }
 }
@@ -57,7 +58,7 @@ impl<C: Criterion + ?Sized> Criterion for std::sync::Arc<C> {
     fn name(&self) -> &str {
         (**self).name()
     }
-    fn weigh(&self, episode: &EpisodeView<'_>, weights: &mut [f64]) {
+    fn weigh(&self, episode: &EpisodeView<'_>, weights: &mut [f64]) -> crate::Result<()> {
         (**self).weigh(episode, weights)
     }
 }
@@ -80,7 +81,7 @@ impl Criterion for Efficiency {
         "efficiency"
     }
 
-    fn weigh(&self, ep: &EpisodeView<'_>, weights: &mut [f64]) {
+    fn weigh(&self, ep: &EpisodeView<'_>, weights: &mut [f64]) -> crate::Result<()> {
         let mut max_dx = 0.0_f64;
         let mut max_dy = 0.0_f64;
         for i in 0..ep.len() {
@@ -99,6 +100,7 @@ impl Criterion for Efficiency {
         for w in weights.iter_mut() {
             *w *= scale;
         }
+        Ok(())
     }
 }
 
@@ -112,10 +114,11 @@ impl Criterion for Feasible {
         "feasible"
     }
 
-    fn weigh(&self, ep: &EpisodeView<'_>, weights: &mut [f64]) {
+    fn weigh(&self, ep: &EpisodeView<'_>, weights: &mut [f64]) -> crate::Result<()> {
         for (w, r) in weights.iter_mut().zip(ep.rollouts) {
             *w = if r.feasible { 1.0 } else { 0.0 };
         }
+        Ok(())
     }
 }
 
@@ -133,7 +136,7 @@ impl Criterion for Direction {
         "direction"
     }
 
-    fn weigh(&self, ep: &EpisodeView<'_>, weights: &mut [f64]) {
+    fn weigh(&self, ep: &EpisodeView<'_>, weights: &mut [f64]) -> crate::Result<()> {
         for (i, w) in weights.iter_mut().enumerate() {
             let (mut dot, mut nt, mut nx) = (0.0, 0.0, 0.0);
             for ((t, x), s) in ep
@@ -152,6 +155,7 @@ impl Criterion for Direction {
             let cos = if norm > 0.0 { dot / norm } else { 0.0 };
             *w = 0.5 * (1.0 + cos.clamp(-1.0, 1.0));
         }
+        Ok(())
     }
 }
 
@@ -200,7 +204,7 @@ impl<F: Fn(&super::plant::Rollout) -> f64 + Send + Sync> Criterion for Softmax<F
         &self.name
     }
 
-    fn weigh(&self, ep: &EpisodeView<'_>, weights: &mut [f64]) {
+    fn weigh(&self, ep: &EpisodeView<'_>, weights: &mut [f64]) -> crate::Result<()> {
         let costs: Vec<f64> = (0..ep.len())
             .map(|i| {
                 if ep.valid[i] {
@@ -229,6 +233,7 @@ impl<F: Fn(&super::plant::Rollout) -> f64 + Send + Sync> Criterion for Softmax<F
                 weights.iter_mut().for_each(|w| *w /= total);
             }
         }
+        Ok(())
     }
 }
 
@@ -253,10 +258,11 @@ impl<F: Fn(&[f64]) -> bool + Send + Sync> Criterion for InRegion<F> {
         &self.name
     }
 
-    fn weigh(&self, ep: &EpisodeView<'_>, weights: &mut [f64]) {
+    fn weigh(&self, ep: &EpisodeView<'_>, weights: &mut [f64]) -> crate::Result<()> {
         for (w, r) in weights.iter_mut().zip(ep.rollouts) {
             *w = if (self.inside)(&r.outcome) { 1.0 } else { 0.0 };
         }
+        Ok(())
     }
 }
 
@@ -290,7 +296,7 @@ mod tests {
             valid: &[true, true, true, false],
         };
         let mut w = vec![f64::NAN; 4];
-        Efficiency.weigh(&ep, &mut w);
+        Efficiency.weigh(&ep, &mut w).unwrap();
         // max |dy| = 3, max |dx| = 5 over valid rollouts: scale 3/5.
         let expected = [5.0 / 3.0 * 0.6, 1.0 / 2.0 * 0.6, 0.0, 0.0];
         for (a, b) in w.iter().zip(expected) {
@@ -313,7 +319,7 @@ mod tests {
             valid: &[true, true],
         };
         let mut w = vec![f64::NAN; 2];
-        Efficiency.weigh(&ep, &mut w);
+        Efficiency.weigh(&ep, &mut w).unwrap();
         assert_eq!(w, vec![0.0, 0.0]);
     }
 
@@ -352,14 +358,16 @@ mod tests {
         let mut w = vec![0.0; 4];
         Softmax::new("c", 0.5, SoftmaxNorm::Max, cost)
             .unwrap()
-            .weigh(&ep, &mut w);
+            .weigh(&ep, &mut w)
+            .unwrap();
         let expected = [1.0, (-0.5f64).exp(), (-1.5f64).exp(), 0.0];
         for (a, b) in w.iter().zip(expected) {
             assert!((a - b).abs() < 1e-15, "{w:?}");
         }
         Softmax::new("c", 0.5, SoftmaxNorm::Sum, cost)
             .unwrap()
-            .weigh(&ep, &mut w);
+            .weigh(&ep, &mut w)
+            .unwrap();
         let z: f64 = expected.iter().sum();
         for (a, b) in w.iter().zip(expected) {
             assert!((a - b / z).abs() < 1e-15, "{w:?}");
@@ -374,7 +382,8 @@ mod tests {
         let mut w = vec![0.0; 2];
         Softmax::new("c", 100.0, SoftmaxNorm::Max, cost)
             .unwrap()
-            .weigh(&ep, &mut w);
+            .weigh(&ep, &mut w)
+            .unwrap();
         assert_eq!(w[0], 1.0);
         assert!(w[1] >= 0.0 && w[1] < 1e-40);
         assert!(Softmax::new("c", -1.0, SoftmaxNorm::Max, cost).is_err());
@@ -390,10 +399,12 @@ mod tests {
         let targets = vec![vec![0.0]; 3];
         let valid = [true; 3];
         let mut w = vec![9.0; 3];
-        InRegion::new("r", |x: &[f64]| x[0].abs() <= 0.3).weigh(
-            &view_of(&rollouts, &rows(&actions), &rows(&targets), &valid),
-            &mut w,
-        );
+        InRegion::new("r", |x: &[f64]| x[0].abs() <= 0.3)
+            .weigh(
+                &view_of(&rollouts, &rows(&actions), &rows(&targets), &valid),
+                &mut w,
+            )
+            .unwrap();
         assert_eq!(w, vec![1.0, 0.0, 1.0]);
     }
 
@@ -412,7 +423,7 @@ mod tests {
         let seed = [0.0, 0.0];
         view.seed_outcome = &seed;
         let mut w = vec![9.0; 4];
-        Direction.weigh(&view, &mut w);
+        Direction.weigh(&view, &mut w).unwrap();
         assert_eq!(w, vec![1.0, 0.5, 0.0, 0.5]);
     }
 
@@ -424,7 +435,9 @@ mod tests {
         let valid = [true; 3];
         let mut w = vec![9.0; 3];
         let actions = rows(&actions);
-        Feasible.weigh(&view_of(&rollouts, &actions, &actions, &valid), &mut w);
+        Feasible
+            .weigh(&view_of(&rollouts, &actions, &actions, &valid), &mut w)
+            .unwrap();
         assert_eq!(w, vec![1.0, 0.0, 1.0]);
     }
 }

@@ -21,6 +21,8 @@ pub trait WorkspaceModel: Send + Sync {
     fn age(&self, i: usize) -> u64;
     /// Records that prototype `i` served as exploration seed.
     fn visit(&mut self, i: usize);
+    /// Undoes one [`WorkspaceModel::visit`] of prototype `i` (a withdrawn proposal).
+    fn unvisit(&mut self, i: usize);
     /// Integrates an observed outcome; returns whether it became a new prototype.
     fn integrate(&mut self, x: &[f64]) -> bool;
     /// Whether `x` lies inside the explored workspace.
@@ -101,6 +103,9 @@ impl WorkspaceModel for Prototypes {
     }
     fn visit(&mut self, i: usize) {
         self.ages[i] += 1;
+    }
+    fn unvisit(&mut self, i: usize) {
+        self.ages[i] = self.ages[i].saturating_sub(1).max(1);
     }
     fn integrate(&mut self, x: &[f64]) -> bool {
         if x.len() != self.dim

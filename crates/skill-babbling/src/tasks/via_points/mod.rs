@@ -265,7 +265,7 @@ mod tests {
             valid: &[true, true],
         };
         let mut w = vec![0.0; 2];
-        crate::core::Criterion::weigh(&region, &view, &mut w);
+        crate::core::Criterion::weigh(&region, &view, &mut w).unwrap();
         assert_eq!(w, vec![1.0, 0.0]);
         let smooth = t.rollout(&t.initial_action());
         let mut rough_omega = t.initial_action();
