@@ -203,11 +203,26 @@ enum Command {
     },
 }
 
+/// Exit code of a run stopped by Ctrl-C (128 + SIGINT), as shells report it.
+const INTERRUPTED: i32 = 130;
+
 fn main() {
-    if let Err(e) = real_main() {
-        eprintln!("error: {e:#}");
-        std::process::exit(2);
+    match real_main() {
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::exit(2);
+        }
+        Ok(Outcome::Interrupted) => std::process::exit(INTERRUPTED),
+        Ok(Outcome::Done) => {}
     }
+}
+
+/// How a command ended without an error.
+enum Outcome {
+    /// It did all it was asked.
+    Done,
+    /// The user stopped it with Ctrl-C; what it wrote can be resumed.
+    Interrupted,
 }
 
 impl Settings {
@@ -287,7 +302,7 @@ fn jobs(jobs: Option<usize>) -> usize {
     jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
 }
 
-fn real_main() -> Result<()> {
+fn real_main() -> Result<Outcome> {
     match Cli::parse().command {
         Command::Run {
             settings,
@@ -320,8 +335,9 @@ fn real_main() -> Result<()> {
                     settings.kind().name(),
                     out.display()
                 );
+                return Ok(Outcome::Interrupted);
             }
-            Ok(())
+            Ok(Outcome::Done)
         }
         Command::Trials {
             settings,
@@ -361,8 +377,9 @@ fn real_main() -> Result<()> {
                     settings.kind().name(),
                     out.display()
                 );
+                return Ok(Outcome::Interrupted);
             }
-            Ok(())
+            Ok(Outcome::Done)
         }
         Command::Scaling {
             dof,
@@ -401,7 +418,7 @@ fn real_main() -> Result<()> {
             progress.finish();
             output::print_scaling(&s, &out);
             println!("  took {:.1} s", started.elapsed().as_secs_f64());
-            Ok(())
+            Ok(Outcome::Done)
         }
         Command::Query {
             dir,
@@ -417,7 +434,7 @@ fn real_main() -> Result<()> {
                 } else {
                     output::print_posture(&answer);
                 }
-                return Ok(());
+                return Ok(Outcome::Done);
             }
             let Some(target) = target else {
                 bail!("give --target or --posture");
@@ -428,21 +445,21 @@ fn real_main() -> Result<()> {
             } else {
                 output::print_answer(&answer);
             }
-            Ok(())
+            Ok(Outcome::Done)
         }
         Command::Plot { dirs, out } => {
             let out = out.unwrap_or_else(|| dirs[0].clone());
             for f in plot::plot_all(&dirs, &out)? {
                 println!("wrote {}", f.display());
             }
-            Ok(())
+            Ok(Outcome::Done)
         }
         Command::Preset { experiment } => {
             print!(
                 "{}",
                 Config::preset(experiment.into()).resolve()?.to_toml()?
             );
-            Ok(())
+            Ok(Outcome::Done)
         }
     }
 }

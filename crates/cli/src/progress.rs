@@ -41,8 +41,15 @@ impl Progress {
     fn new(total: u64, template: &str, shared: bool) -> Result<Self> {
         let stop = Arc::new(AtomicBool::new(false));
         let flag = stop.clone();
-        ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
-            .context("cannot install the Ctrl-C handler")?;
+        // The first Ctrl-C stops the run after its episode, checkpointed; a second one exits at
+        // once (the last checkpoint stays valid: files are replaced only by rename).
+        ctrlc::set_handler(move || {
+            if flag.swap(true, Ordering::Relaxed) {
+                eprintln!("\nstopped at once; the last checkpoint is kept");
+                std::process::exit(130);
+            }
+        })
+        .context("cannot install the Ctrl-C handler")?;
         let bar = if std::io::stderr().is_terminal() {
             let bar = ProgressBar::new(total);
             bar.set_style(

@@ -125,6 +125,69 @@ fn short_run_writes_results_and_answers_queries() {
     std::fs::remove_dir_all(&out).unwrap();
 }
 
+/// Ctrl-C stops a run after its episode with exit code 130 and a checkpoint; resuming it to a
+/// larger budget gives the same episodes as a run that was never stopped.
+#[test]
+fn ctrl_c_exits_130_and_resumes_exactly() {
+    let (a, b) = (tmp("sigint-a"), tmp("sigint-b"));
+    let (sa, sb) = (a.to_str().unwrap(), b.to_str().unwrap());
+    let mut child = bin()
+        .args([
+            "run",
+            "planar-arm",
+            "--dof",
+            "3",
+            "--episodes",
+            "100000000",
+            "--out",
+            sa,
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = std::time::Instant::now();
+    while !a.join("checkpoint.json").exists() {
+        assert!(started.elapsed().as_secs() < 60, "no checkpoint after 60 s");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let killed = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130), "exit status {status:?}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(a.join("summary.json")).unwrap()).unwrap();
+    let done = summary["episodes"].as_u64().unwrap();
+    let budget = (done + 25).to_string();
+    let r = run(&[
+        "run",
+        "planar-arm",
+        "--out",
+        sa,
+        "--resume",
+        "--episodes",
+        &budget,
+    ]);
+    assert!(r.status.success(), "{}", stderr(&r));
+    let r = run(&[
+        "run",
+        "planar-arm",
+        "--dof",
+        "3",
+        "--episodes",
+        &budget,
+        "--out",
+        sb,
+    ]);
+    assert!(r.status.success(), "{}", stderr(&r));
+    assert_eq!(episodes_without_timing(&a), episodes_without_timing(&b));
+    std::fs::remove_dir_all(&a).unwrap();
+    std::fs::remove_dir_all(&b).unwrap();
+}
+
 #[test]
 fn resumed_run_equals_an_uninterrupted_one() {
     let (a, b) = (tmp("resume-a"), tmp("resume-b"));
@@ -167,12 +230,23 @@ fn bad_settings_are_rejected_before_anything_runs() {
     let cases: &[(&str, &[&str])] = &[
         ("gamma = 0.0", &["gamma", "0", "> 0"]),
         ("gamma = -0.5", &["gamma", "-0.5"]),
-        ("rollouts = 0", &["rollouts", ">= 1"]),
+        ("rollouts = 0", &["rollouts", "[1, 100000]"]),
         ("sigma_act = -0.1", &["sigma_act", "-0.1", ">= 0"]),
         ("sigma_task = nan", &["sigma_task", "NaN"]),
         ("dof = 0", &["dof", "[1, 1000]"]),
         ("[elm]\nhidden = 0", &["elm.hidden"]),
-        ("[elm]\nforgetting = 1.5", &["elm.forgetting", "(0, 1]"]),
+        (
+            "[elm]\nforgetting = 1.5",
+            &["elm.forgetting", "[0.9999, 1]"],
+        ),
+        (
+            "[elm]\nforgetting = 0.99",
+            &["elm.forgetting", "[0.9999, 1]"],
+        ),
+        ("[elm]\nepsilon = 1e-300", &["elm.epsilon", "[1e-10, 1e10]"]),
+        ("[elm]\nhidden = 1000000000", &["elm.hidden", "20000"]),
+        ("[llm]\nradius = 1e-300", &["llm.radius"]),
+        ("rollouts = 9223372036854775807", &["rollouts", "100000"]),
         ("[elm]\nepsilon = -1.0", &["elm.epsilon"]),
         ("gama = 0.1", &["unknown field", "gama"]),
         ("[elm]\nhiden = 10", &["unknown field", "hiden"]),

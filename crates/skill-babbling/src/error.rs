@@ -50,6 +50,16 @@ pub enum Error {
     /// An error raised by an observer (logging, checkpointing, evaluation).
     #[error("observer failed: {0}")]
     Observer(#[source] Box<dyn std::error::Error + Send + Sync>),
+    /// The inverse model holds non-finite numbers after an update: the numerics broke down
+    /// (settings at the edge of their range, or outcomes of absurd size).
+    #[error(
+        "the inverse model diverged in episode {episode} (non-finite weights after its update); \
+         the last checkpoint is kept: check the learner's settings and the plant's outcomes"
+    )]
+    Diverged {
+        /// The episode whose update broke the model.
+        episode: u64,
+    },
     /// A plant that could not execute a batch at all (a lost connection, an exception in a
     /// simulator), as opposed to a failed rollout, which it reports as a non-finite outcome.
     #[error("the plant failed: {0}")]
@@ -150,6 +160,28 @@ pub(crate) mod check {
             Ok(value)
         } else {
             Err(Error::setting(name, value, "a finite number >= 0"))
+        }
+    }
+
+    /// `x` in plain notation where that is short, else in scientific notation.
+    fn readable(x: f64) -> String {
+        if x == 0.0 || (1e-4..1e6).contains(&x.abs()) {
+            format!("{x}")
+        } else {
+            format!("{x:e}")
+        }
+    }
+
+    /// `value` must be finite and in `[min, max]`.
+    pub fn in_range(name: &str, value: f64, min: f64, max: f64) -> Result<f64> {
+        if value.is_finite() && (min..=max).contains(&value) {
+            Ok(value)
+        } else {
+            Err(Error::setting(
+                name,
+                value,
+                format!("a number in [{}, {}]", readable(min), readable(max)),
+            ))
         }
     }
 

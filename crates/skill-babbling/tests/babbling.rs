@@ -458,3 +458,73 @@ fn a_failed_episode_can_be_withdrawn_exactly() {
     }
     assert_eq!(got, clean);
 }
+
+/// A model whose numbers break on its third update, as an RLS with settings at the edge of
+/// their range does.
+#[derive(Clone)]
+struct Breaks {
+    updates: usize,
+    value: f64,
+}
+
+impl skill_babbling::core::InverseModel for Breaks {
+    fn input_dim(&self) -> usize {
+        2
+    }
+    fn output_dim(&self) -> usize {
+        3
+    }
+    fn predict_into(&self, _x: &[f64], y: &mut [f64]) {
+        y.fill(self.value);
+    }
+    fn learn(&mut self, _samples: &skill_babbling::core::Samples) {
+        self.updates += 1;
+        if self.updates == 3 {
+            self.value = f64::NAN;
+        }
+    }
+    fn is_finite(&self) -> bool {
+        self.value.is_finite()
+    }
+}
+
+struct BreaksLearner;
+
+impl skill_babbling::core::Learner for BreaksLearner {
+    type Model = Breaks;
+    fn init(
+        &self,
+        _x: &[f64],
+        _y: &[f64],
+        _rng: &mut skill_babbling::core::BabbleRng,
+    ) -> skill_babbling::Result<Breaks> {
+        Ok(Breaks {
+            updates: 0,
+            value: 0.1,
+        })
+    }
+}
+
+/// A model that turns non-finite in an update stops the run with an error naming the episode,
+/// instead of babbling on with NaN.
+#[test]
+fn a_diverged_model_stops_the_run() {
+    let plant = arm(3);
+    let mut b = SkillBabbler::builder(
+        BabblingParams::new(10, 0.075).check().unwrap(),
+        BreaksLearner,
+        Prototypes::new(2, 0.1).unwrap(),
+        GaussianNoise::isotropic(0.2).unwrap(),
+    )
+    .start_on(&plant, plant.home_posture())
+    .unwrap();
+    let err = b
+        .run(&plant, &StopRule::after(50), &mut Observers::new())
+        .unwrap_err();
+    assert!(
+        matches!(err, skill_babbling::Error::Diverged { .. }),
+        "{err}"
+    );
+    assert!(err.to_string().contains("diverged in episode"), "{err}");
+    assert!(b.episode() < 50);
+}

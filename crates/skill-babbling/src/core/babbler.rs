@@ -406,6 +406,11 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
         }
         if !self.samples.is_empty() {
             self.model.learn(&self.samples);
+            if !self.model.is_finite() {
+                return Err(Error::Diverged {
+                    episode: self.episode + 1,
+                });
+            }
         }
         let added: Vec<usize> = (0..r)
             .filter(|&i| weights[i] > 0.0 && self.workspace.integrate(&rollouts[i].outcome))

@@ -95,6 +95,12 @@ pub trait InverseModel: Send + Sync {
     /// Learns the samples of one episode, in their order (every weight is > 0).
     fn learn(&mut self, samples: &Samples);
 
+    /// Whether every number that predictions use is finite (checked after each update, so that
+    /// a diverged model stops the run instead of being saved).
+    fn is_finite(&self) -> bool {
+        true
+    }
+
     /// Checks that the model's parts fit together (e.g. after loading it from a file), so that a
     /// corrupted model is an error rather than a panic.
     fn check(&self) -> Result<()> {

@@ -397,7 +397,13 @@ impl Check for Config {
             Ok(())
         }
         at_least_one("episodes", self.episodes)?;
-        at_least_one("rollouts", self.rollouts as u64)?;
+        if !(1..=crate::core::MAX_ROLLOUTS).contains(&self.rollouts) {
+            return Err(Error::setting(
+                "rollouts",
+                self.rollouts,
+                format!("an integer in [1, {}]", crate::core::MAX_ROLLOUTS),
+            ));
+        }
         at_least_one("eval_every", self.eval_every)?;
         at_least_one("checkpoint_every", self.checkpoint_every)?;
         if let Some(p) = self.patience {

@@ -164,6 +164,9 @@ impl InverseModel for AnyModel {
             AnyModel::Llm(m) => m.learn(samples),
         }
     }
+    fn is_finite(&self) -> bool {
+        self.inner().is_finite()
+    }
     fn check(&self) -> Result<()> {
         self.inner().check()
     }

@@ -66,8 +66,9 @@ impl Default for LlmParams {
 
 impl Check for LlmParams {
     fn check_ref(&self) -> Result<()> {
-        check::positive("llm.radius", self.radius)?;
-        check::positive("llm.learning_rate", self.learning_rate)?;
+        // Below a micrometre every sample would open a local model of its own.
+        check::in_range("llm.radius", self.radius, 1e-6, 1e6)?;
+        check::in_range("llm.learning_rate", self.learning_rate, 1e-9, 1.0)?;
         Ok(())
     }
 }
@@ -279,6 +280,13 @@ struct Scratch {
 impl InverseModel for Llm {
     fn input_dim(&self) -> usize {
         self.input_dim
+    }
+
+    fn is_finite(&self) -> bool {
+        self.offsets
+            .iter()
+            .chain(&self.slopes)
+            .all(|v| v.is_finite())
     }
 
     fn check(&self) -> Result<()> {

@@ -86,19 +86,26 @@ impl Default for ElmParams {
     }
 }
 
+/// The largest hidden layer the ELM accepts: `P` then takes 3.2 GB.
+pub const MAX_HIDDEN: usize = 20_000;
+
 impl Check for ElmParams {
     fn check_ref(&self) -> Result<()> {
-        check::at_least("elm.hidden", self.hidden, 1)?;
-        check::positive("elm.input_range", self.input_range)?;
-        check::non_negative("elm.bias_range", self.bias_range)?;
-        check::positive("elm.epsilon", self.epsilon)?;
-        if !(self.forgetting > 0.0 && self.forgetting <= 1.0) {
+        if !(1..=MAX_HIDDEN).contains(&self.hidden) {
             return Err(Error::setting(
-                "elm.forgetting",
-                self.forgetting,
-                "in (0, 1]",
+                "elm.hidden",
+                self.hidden,
+                format!("an integer in [1, {MAX_HIDDEN}] (P alone takes 8·H² bytes)"),
             ));
         }
+        check::positive("elm.input_range", self.input_range)?;
+        check::non_negative("elm.bias_range", self.bias_range)?;
+        // Measured on the 10-joint arm: ε = 1e-11 makes P1 = (h hᵀ + ε I)⁻¹ overflow within
+        // 300 episodes, 1e-10 still learns (3000 episodes).
+        check::in_range("elm.epsilon", self.epsilon, 1e-10, 1e10)?;
+        // Forgetting inflates P by 1/λ per sample in directions that no sample excites: with
+        // λ = 0.999 the 10-joint arm's P overflows within 3000 episodes; the paper uses 1 − 1e-6.
+        check::in_range("elm.forgetting", self.forgetting, 1.0 - 1e-4, 1.0)?;
         if let Some(s) = &self.input_scaling {
             if s.centre.len() != s.half_width.len() {
                 return Err(Error::dimension(
@@ -307,6 +314,11 @@ impl InverseModel for Elm {
         for (j, yj) in y.iter_mut().enumerate() {
             *yj = dot(&self.w_out[j * h..(j + 1) * h], hv);
         }
+    }
+
+    fn is_finite(&self) -> bool {
+        let h = self.params.hidden;
+        self.w_out.iter().all(|v| v.is_finite()) && (0..h).all(|k| self.p[k * h + k].is_finite())
     }
 
     fn check(&self) -> Result<()> {

@@ -294,7 +294,7 @@ mod tests {
     #[test]
     fn batch_equals_sequential_for_both_rules() {
         for rule in [RlsRule::Weighted, RlsRule::PaperLiteral] {
-            for forgetting in [1.0 - 1e-6, 0.99] {
+            for forgetting in [1.0 - 1e-6, 0.9999] {
                 let params = ElmParams {
                     rule,
                     forgetting,
@@ -327,11 +327,12 @@ mod tests {
     /// The Appendix's equations on a dense `P`, as printed: the reference for both rules.
     #[test]
     fn sequential_matches_textbook_rls() {
+        const LAMBDA: f64 = 0.9999;
         for rule in [RlsRule::Weighted, RlsRule::PaperLiteral] {
             let params = ElmParams {
                 hidden: 25,
                 rule,
-                forgetting: 0.99,
+                forgetting: LAMBDA,
                 update: RlsUpdate::Sequential,
                 ..ElmParams::default()
             };
@@ -350,8 +351,8 @@ mod tests {
                     let q: f64 = hv.iter().zip(&ph).map(|(a, b)| a * b).sum();
                     let wt = b.weight(s);
                     let (kappa_scale, step) = match rule {
-                        RlsRule::Weighted => (wt / (0.99 + wt * q), 1.0),
-                        RlsRule::PaperLiteral => (1.0 / (0.99 + q), wt),
+                        RlsRule::Weighted => (wt / (LAMBDA + wt * q), 1.0),
+                        RlsRule::PaperLiteral => (1.0 / (LAMBDA + q), wt),
                     };
                     let kappa: Vec<f64> = ph.iter().map(|v| v * kappa_scale).collect();
                     for j in 0..3 {
@@ -363,7 +364,7 @@ mod tests {
                     }
                     for i in 0..h {
                         for k in 0..h {
-                            p[i][k] = (p[i][k] - kappa[i] * ph[k]) / 0.99;
+                            p[i][k] = (p[i][k] - kappa[i] * ph[k]) / LAMBDA;
                         }
                     }
                 }
