@@ -93,3 +93,118 @@ fn experiment_value_babbles_like_a_run() {
     assert!(Frequency::Every(5).is_due(10) && !Frequency::Every(5).is_due(7));
     assert!(Frequency::Always.is_due(3) && !Frequency::Never.is_due(3));
 }
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("sb-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// A small planar-arm run: 3 joints, checkpoints every 50 episodes.
+fn small(episodes: u64) -> skill_babbling::core::Valid<Config> {
+    let mut c = Config::preset(ExperimentKind::PlanarArm);
+    c.dof = Some(3);
+    c.episodes = episodes;
+    c.checkpoint_every = 50;
+    c.resolve().unwrap()
+}
+
+fn log_without_timing(dir: &std::path::Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(dir.join("episodes.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
+            v.as_object_mut().unwrap().remove("elapsed_us");
+            v
+        })
+        .collect()
+}
+
+fn opts(out: &std::path::Path, resume: bool) -> RunOptions {
+    RunOptions {
+        out: out.to_path_buf(),
+        resume,
+        ..RunOptions::default()
+    }
+}
+
+/// The episode log is a journal: lines after the checkpoint, and a torn last line (a run killed
+/// while writing), are dropped on resume, which then equals a run never stopped.
+#[test]
+fn resume_drops_a_torn_log_tail() {
+    let (a, b) = (tmp("torn-a"), tmp("torn-b"));
+    run(small(100), &opts(&a, false)).unwrap();
+    // As if killed at episode 130 of a longer run whose last checkpoint was at 100: more lines,
+    // the last one torn.
+    let mut log = std::fs::read_to_string(a.join("episodes.jsonl")).unwrap();
+    log.push_str("{\"episode\":101,\"seed_index\":3,\"prototy");
+    std::fs::write(a.join("episodes.jsonl"), log).unwrap();
+    run(small(160), &opts(&a, true)).unwrap();
+    run(small(160), &opts(&b, false)).unwrap();
+    assert_eq!(log_without_timing(&a), log_without_timing(&b));
+    let sa: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(a.join("summary.json")).unwrap()).unwrap();
+    let sb: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(b.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(sa["final_evaluation"], sb["final_evaluation"]);
+    let _ = std::fs::remove_dir_all(&a);
+    let _ = std::fs::remove_dir_all(&b);
+}
+
+/// A resume refuses changed settings (naming the setting), a budget below the episodes done,
+/// a log that does not reach the checkpoint, and a checkpoint whose state is inconsistent —
+/// each with an error, never a panic, and without touching the run's files.
+#[test]
+fn resume_refuses_edited_or_inconsistent_runs() {
+    let a = tmp("refuse");
+    run(small(100), &opts(&a, false)).unwrap();
+    let settings = std::fs::read(a.join("settings.toml")).unwrap();
+    let err =
+        |c: skill_babbling::core::Valid<Config>| run(c, &opts(&a, true)).unwrap_err().to_string();
+
+    let mut other = small(100).into_inner();
+    other.seed = 7;
+    let msg = err(other.resolve().unwrap());
+    assert!(msg.contains("`seed`"), "{msg}");
+    let mut other = small(100).into_inner();
+    other.elm.hidden = 100;
+    let msg = err(other.resolve().unwrap());
+    assert!(msg.contains("`elm.hidden`"), "{msg}");
+    let msg = err(small(40));
+    assert!(msg.contains("episodes") && msg.contains("100"), "{msg}");
+    assert_eq!(
+        std::fs::read(a.join("settings.toml")).unwrap(),
+        settings,
+        "settings rewritten"
+    );
+
+    let log = std::fs::read(a.join("episodes.jsonl")).unwrap();
+    std::fs::remove_file(a.join("episodes.jsonl")).unwrap();
+    let msg = err(small(150));
+    assert!(msg.contains("episode"), "{msg}");
+    std::fs::write(a.join("episodes.jsonl"), &log).unwrap();
+
+    let ckpt_path = a.join("checkpoint.json");
+    let ckpt = std::fs::read_to_string(&ckpt_path).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&ckpt).unwrap();
+    v["state"]["episode"] = 5000.into();
+    std::fs::write(&ckpt_path, v.to_string()).unwrap();
+    let msg = err(small(6000));
+    assert!(msg.contains("checkpoint is at episode 5000"), "{msg}");
+    let mut v: serde_json::Value = serde_json::from_str(&ckpt).unwrap();
+    v["state"]["workspace"]["centres"] = serde_json::json!([]);
+    v["state"]["workspace"]["ages"] = serde_json::json!([]);
+    std::fs::write(&ckpt_path, v.to_string()).unwrap();
+    let msg = err(small(150));
+    assert!(msg.contains("no prototype"), "{msg}");
+    std::fs::write(&ckpt_path, "{\"format\": \"something else\"}").unwrap();
+    let msg = err(small(150));
+    assert!(
+        msg.contains("expected `skill-babbling/checkpoint`"),
+        "{msg}"
+    );
+    std::fs::write(&ckpt_path, &ckpt).unwrap();
+    run(small(150), &opts(&a, true)).unwrap();
+    let _ = std::fs::remove_dir_all(&a);
+}

@@ -7,8 +7,15 @@ use std::path::Path;
 /// Writes `contents` to `path` through a temporary file and a rename, so that an interrupted
 /// run never leaves a half-written file; a failed write removes its temporary file.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
+    use std::io::Write;
     let tmp = path.with_extension("tmp");
-    let written = std::fs::write(&tmp, contents)
+    // Synced before the rename that publishes it, so that a crash leaves the old file or the
+    // whole new one.
+    let written = std::fs::File::create(&tmp)
+        .and_then(|mut f| {
+            f.write_all(contents)?;
+            f.sync_all()
+        })
         .map_err(|e| Error::io("cannot write", &tmp, e))
         .and_then(|()| std::fs::rename(&tmp, path).map_err(|e| Error::io("cannot write", path, e)));
     if written.is_err() {

@@ -15,7 +15,7 @@ use crate::evaluation::{Evaluation, EvaluationLog};
 use crate::learners::{AnyModel, Babbler};
 use serde::{Deserialize, Serialize};
 use std::fs::File;
-use std::io::{BufRead, BufReader, BufWriter, Write};
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
@@ -45,15 +45,23 @@ pub struct RunOptions {
     pub monitor: Option<Arc<dyn RunMonitor>>,
 }
 
-/// What `checkpoint.json` holds: enough to continue exactly where the run stopped.
+/// The format name and version of `checkpoint.json`.
+const CHECKPOINT_FORMAT: &str = "skill-babbling/checkpoint";
+const CHECKPOINT_VERSION: u32 = 2;
+
+/// What `checkpoint.json` holds: the state only, enough to continue exactly where the run
+/// stopped. The history (evaluations, times) lives in the append-only `episodes.jsonl`, so
+/// that a checkpoint costs the same at episode 100 and at episode 100,000.
 #[derive(Serialize, Deserialize)]
 pub struct Checkpoint {
+    /// `skill-babbling/checkpoint`.
+    pub format: String,
+    /// The format's version.
+    pub version: u32,
+    /// The resolved settings of the run: a resume may change only the episode budget.
+    pub settings: Config,
     /// The babbler's state (including an episode asked but not told).
     pub state: BabblerState<AnyModel, Prototypes>,
-    /// The evaluations so far.
-    pub evaluations: Vec<Evaluation>,
-    /// Time of the algorithm per episode so far, in microseconds.
-    pub elapsed_us: Vec<f64>,
 }
 
 /// `summary.json`.
@@ -123,6 +131,27 @@ pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
             out.display()
         )));
     }
+    let log_path = out.join("episodes.jsonl");
+    // Everything a resume rests on is checked before any file is touched.
+    let resumed = if opts.resume {
+        let ckpt = read_checkpoint(&checkpoint_path)?;
+        unchanged_settings(&ckpt.settings, &config)?;
+        if config.episodes < ckpt.state.episode {
+            return Err(Error::setting(
+                "episodes",
+                config.episodes,
+                format!(
+                    "at least the {} episodes the run in {} has done",
+                    ckpt.state.episode,
+                    out.display()
+                ),
+            ));
+        }
+        let history = replay_log(&log_path, ckpt.state.episode)?;
+        Some((ckpt, history))
+    } else {
+        None
+    };
     create_dir(out)?;
     write_atomic(&out.join("settings.toml"), config.to_toml()?.as_bytes())?;
 
@@ -134,14 +163,12 @@ pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
         write_json(&out.join("baseline.json"), b)?;
     }
     let timings: Timings = Arc::default();
-    let log_path = out.join("episodes.jsonl");
-    if opts.resume {
-        let ckpt: Checkpoint = read_json(&checkpoint_path, "checkpoint")?;
+    if let Some((ckpt, history)) = resumed {
         let episode = ckpt.state.episode;
         babbler.restore(ckpt.state)?;
-        evaluator.restore(ckpt.evaluations, episode);
-        *timings.lock().unwrap_or_else(|e| e.into_inner()) = ckpt.elapsed_us;
-        truncate_log(&log_path, episode)?;
+        evaluator.restore(history.evaluations, episode);
+        *timings.lock().unwrap_or_else(|e| e.into_inner()) = history.elapsed_us;
+        write_atomic(&log_path, &history.lines)?;
     } else if log_path.exists() {
         std::fs::remove_file(&log_path).map_err(|e| Error::io("cannot remove", &log_path, e))?;
     }
@@ -152,8 +179,7 @@ pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
         .flush_every(c.checkpoint_every);
     let mut checkpoints = Checkpointer {
         path: checkpoint_path,
-        evaluations: evaluations.clone(),
-        timings: timings.clone(),
+        settings: (*config).clone(),
     };
     let mut observers = Observers::new()
         .with(&mut evaluator, eval_frequency)
@@ -207,23 +233,141 @@ pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
     Ok(summary)
 }
 
-/// Drops the log lines of episodes after the checkpoint, which the resumed run repeats.
-fn truncate_log(path: &Path, episode: u64) -> Result<()> {
-    if !path.exists() {
-        return Ok(());
+/// Reads and checks a checkpoint: its format, and a state that fits.
+fn read_checkpoint(path: &Path) -> Result<Checkpoint> {
+    let value: serde_json::Value = read_json(path, "checkpoint")?;
+    let format = value.get("format").and_then(|f| f.as_str()).unwrap_or("");
+    let version = value.get("version").and_then(|v| v.as_u64()).unwrap_or(0);
+    if format != CHECKPOINT_FORMAT || version != u64::from(CHECKPOINT_VERSION) {
+        return Err(Error::file(
+            path,
+            "checkpoint",
+            format!(
+                "a `{format}` v{version} file, expected `{CHECKPOINT_FORMAT}` v{CHECKPOINT_VERSION} \
+                 (start the run again with --force)"
+            ),
+        ));
     }
-    let file = File::open(path).map_err(|e| Error::io("cannot read", path, e))?;
-    let mut kept = Vec::new();
-    for line in BufReader::new(file).lines() {
-        let line = line.map_err(|e| Error::io("cannot read", path, e))?;
-        let rec: serde_json::Value = serde_json::from_str(&line)
-            .map_err(|e| Error::file(path, "episode log", format!("corrupt line: {e}")))?;
-        if rec["episode"].as_u64().is_some_and(|e| e <= episode) {
-            kept.extend_from_slice(line.as_bytes());
-            kept.push(b'\n');
+    let ckpt: Checkpoint =
+        serde_json::from_value(value).map_err(|e| Error::file(path, "checkpoint", e))?;
+    if ckpt.state.workspace.is_empty() {
+        return Err(Error::file(
+            path,
+            "checkpoint",
+            "its workspace model holds no prototype",
+        ));
+    }
+    Ok(ckpt)
+}
+
+/// A resume may raise the episode budget and change nothing else: the first other setting that
+/// differs between the checkpoint's settings and `settings.toml` is named.
+fn unchanged_settings(saved: &Config, now: &Config) -> Result<()> {
+    let table = |c: &Config| -> Result<toml::Table> {
+        toml::Table::try_from(Config {
+            episodes: 0,
+            ..c.clone()
+        })
+        .map_err(|e| Error::Config(e.to_string()))
+    };
+    let (a, b) = (table(saved)?, table(now)?);
+    if let Some(key) = first_difference(&a, &b, "") {
+        return Err(Error::Config(format!(
+            "cannot resume: setting `{key}` differs from the run's own (checkpoint.json); a \
+             resume may change only `episodes` (start over with --force)"
+        )));
+    }
+    Ok(())
+}
+
+fn first_difference(a: &toml::Table, b: &toml::Table, prefix: &str) -> Option<String> {
+    let keys: std::collections::BTreeSet<&String> = a.keys().chain(b.keys()).collect();
+    for k in keys {
+        let name = format!("{prefix}{k}");
+        match (a.get(k), b.get(k)) {
+            (Some(toml::Value::Table(x)), Some(toml::Value::Table(y))) => {
+                if let Some(d) = first_difference(x, y, &format!("{name}.")) {
+                    return Some(d);
+                }
+            }
+            (x, y) if x != y => return Some(name),
+            _ => {}
         }
     }
-    write_atomic(path, &kept)
+    None
+}
+
+/// The episode log of a run up to its checkpoint's episode, as a journal: what a resume keeps
+/// and replays.
+struct Replayed {
+    /// The kept lines, each with its newline.
+    lines: Vec<u8>,
+    /// The evaluations they record.
+    evaluations: Vec<Evaluation>,
+    /// The time of each episode, microseconds.
+    elapsed_us: Vec<f64>,
+}
+
+/// Replays `episodes.jsonl` up to `episode`: lines after it, and a torn last line (a run killed
+/// while writing), are dropped; the lines of episodes 1 to `episode` must all be there.
+fn replay_log(path: &Path, episode: u64) -> Result<Replayed> {
+    let text = match std::fs::read(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound && episode == 0 => Vec::new(),
+        Err(e) => return Err(Error::io("cannot resume: cannot read", path, e)),
+    };
+    let mut out = Replayed {
+        lines: Vec::new(),
+        evaluations: Vec::new(),
+        elapsed_us: Vec::new(),
+    };
+    let mut next = 1;
+    for line in text.split(|&b| b == b'\n') {
+        let Ok(rec) = serde_json::from_slice::<serde_json::Value>(line) else {
+            // A torn line can only be the last one written; nothing after it counts.
+            break;
+        };
+        let Some(e) = rec.get("episode").and_then(|e| e.as_u64()) else {
+            break;
+        };
+        if e > episode {
+            break;
+        }
+        if e != 0 {
+            if e != next {
+                break;
+            }
+            next += 1;
+            out.elapsed_us.push(
+                rec.get("elapsed_us")
+                    .and_then(|t| t.as_f64())
+                    .unwrap_or(0.0),
+            );
+        }
+        if let Some(ev) = rec.get("evaluation") {
+            let ev: Evaluation = serde_json::from_value(ev.clone()).map_err(|err| {
+                Error::file(
+                    path,
+                    "episode log",
+                    format!("episode {e}: bad evaluation: {err}"),
+                )
+            })?;
+            out.evaluations.push(ev);
+        }
+        out.lines.extend_from_slice(line);
+        out.lines.push(b'\n');
+    }
+    if next != episode + 1 {
+        return Err(Error::file(
+            path,
+            "episode log",
+            format!(
+                "it records episodes 1 to {} in order, but the checkpoint is at episode {episode}",
+                next - 1
+            ),
+        ));
+    }
+    Ok(out)
 }
 
 /// One line of `episodes.jsonl`.
@@ -348,16 +492,16 @@ impl Observer<Babbler> for EpisodeLog {
 /// Writes `checkpoint.json` (register it with the checkpoint period).
 pub struct Checkpointer {
     path: PathBuf,
-    evaluations: EvaluationLog,
-    timings: Timings,
+    settings: Config,
 }
 
 impl Checkpointer {
     fn save(&self, babbler: &Babbler) -> Result<()> {
         let ckpt = Checkpoint {
+            format: CHECKPOINT_FORMAT.into(),
+            version: CHECKPOINT_VERSION,
+            settings: self.settings.clone(),
             state: babbler.state(),
-            evaluations: self.evaluations.all(),
-            elapsed_us: read_timings(&self.timings),
         };
         let text =
             serde_json::to_vec(&ckpt).map_err(|e| Error::file(&self.path, "checkpoint", e))?;
