@@ -15,7 +15,7 @@ fn planar_arm_seed1_matches_the_reference_run() {
     ))
     .unwrap();
     let reference: serde_json::Value = serde_json::from_str(&text).unwrap();
-    let out = std::env::temp_dir().join(format!("sb-guard-{}", std::process::id()));
+    let out = std::env::temp_dir().join(format!("sb-reference-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let config = Config::preset(ExperimentKind::PlanarArm).resolve().unwrap();
     let summary = run(
@@ -207,4 +207,56 @@ fn resume_refuses_edited_or_inconsistent_runs() {
     std::fs::write(&ckpt_path, &ckpt).unwrap();
     run(small(150), &opts(&a, true)).unwrap();
     let _ = std::fs::remove_dir_all(&a);
+}
+
+/// The output folder is guarded: a second writer fails at once naming the holder, a non-empty
+/// folder the tool did not make is refused, and `force` removes only the tool's own files.
+#[test]
+fn result_folders_are_locked_marked_and_forced_with_care() {
+    use skill_babbling::experiments::files::claim;
+    let a = tmp("guard");
+    run(small(60), &opts(&a, false)).unwrap();
+    let held = claim(&a, false).unwrap();
+    let msg = run(small(60), &opts(&a, true)).unwrap_err().to_string();
+    assert!(
+        msg.contains("in use by another") && msg.contains("pid"),
+        "{msg}"
+    );
+    drop(held);
+
+    std::fs::write(a.join("notes.txt"), "mine").unwrap();
+    std::fs::write(a.join("skill.tmp"), "mine too").unwrap();
+    let forced = RunOptions {
+        force: true,
+        ..opts(&a, false)
+    };
+    run(small(60), &forced).unwrap();
+    assert_eq!(
+        std::fs::read_to_string(a.join("notes.txt")).unwrap(),
+        "mine"
+    );
+    assert!(a.join("summary.json").exists());
+
+    let b = tmp("unrelated");
+    std::fs::create_dir_all(&b).unwrap();
+    std::fs::write(b.join("thesis.tex"), "\\documentclass{article}").unwrap();
+    let msg = run(small(60), &opts(&b, false)).unwrap_err().to_string();
+    assert!(msg.contains("not made by skill-babbling"), "{msg}");
+    let msg = run(
+        small(60),
+        &RunOptions {
+            force: true,
+            ..opts(&b, false)
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(msg.contains("not made by skill-babbling"), "{msg}");
+    assert_eq!(
+        std::fs::read_dir(&b).unwrap().count(),
+        1,
+        "the folder was written into"
+    );
+    let _ = std::fs::remove_dir_all(&a);
+    let _ = std::fs::remove_dir_all(&b);
 }

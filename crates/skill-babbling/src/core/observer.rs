@@ -71,7 +71,7 @@ impl Frequency {
     pub fn is_due(self, episode: u64) -> bool {
         match self {
             Frequency::Always => true,
-            Frequency::Every(n) => n > 0 && episode % n == 0,
+            Frequency::Every(n) => n > 0 && episode.is_multiple_of(n),
             Frequency::Never => false,
         }
     }

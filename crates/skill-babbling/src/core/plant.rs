@@ -14,7 +14,7 @@ pub struct Trajectory {
 impl Trajectory {
     /// Wraps row-major samples (`steps × dim`); fails if the length is not a multiple of `dim`.
     pub fn new(dim: usize, samples: Vec<f64>) -> Result<Self> {
-        if dim == 0 || samples.len() % dim != 0 {
+        if dim == 0 || !samples.len().is_multiple_of(dim) {
             return Err(Error::dimension(
                 "trajectory samples (a multiple of dim)",
                 dim,
@@ -170,7 +170,7 @@ pub trait Plant: Send + Sync {
     /// report an error that is not a failed execution (a lost connection, an exception).
     fn rollout_batch(&self, actions: &[f64], parallel: bool) -> Result<Vec<Rollout>> {
         let n = self.action_dim();
-        if n == 0 || actions.len() % n != 0 {
+        if n == 0 || !actions.len().is_multiple_of(n) {
             return Err(Error::dimension(
                 "actions (a multiple of the action dimension)",
                 n,

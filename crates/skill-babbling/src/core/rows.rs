@@ -15,7 +15,7 @@ pub struct Rows {
 impl Rows {
     /// Wraps row-major `data` with `cols` columns; fails unless `cols ≥ 1` divides its length.
     pub fn new(cols: usize, data: Vec<f64>) -> Result<Self> {
-        if cols == 0 || data.len() % cols != 0 {
+        if cols == 0 || !data.len().is_multiple_of(cols) {
             return Err(Error::setting(
                 "row-major array length",
                 data.len(),

@@ -366,7 +366,7 @@ impl Evaluator {
 
     /// Whether episode `episode` is an evaluation point.
     pub fn is_due(&self, episode: u64) -> bool {
-        episode % self.every == 0
+        episode.is_multiple_of(self.every)
     }
 
     /// The evaluations so far: a handle that other observers can keep.

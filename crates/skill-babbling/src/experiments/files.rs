@@ -8,7 +8,7 @@ use std::path::Path;
 /// run never leaves a half-written file; a failed write removes its temporary file.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
     use std::io::Write;
-    let tmp = path.with_extension("tmp");
+    let tmp = temporary(path);
     // Synced before the rename that publishes it, so that a crash leaves the old file or the
     // whole new one.
     let written = std::fs::File::create(&tmp)
@@ -22,6 +22,16 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
         let _ = std::fs::remove_file(&tmp);
     }
     written
+}
+
+/// The temporary file that [`write_atomic`] writes `path` through: hidden, and named after the
+/// whole file name, so that it never meets a file of the user's (such as `skill.tmp`).
+fn temporary(path: &Path) -> std::path::PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy())
+        .unwrap_or_default();
+    path.with_file_name(format!(".{name}.tmp"))
 }
 
 /// [`write_atomic`] of pretty-printed JSON.
@@ -42,4 +52,84 @@ pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Res
 /// Creates `dir` and its parents.
 pub fn create_dir(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io("cannot create folder", dir, e))
+}
+
+/// The marker file that says a folder was made by this tool (and the lock of its writer).
+pub const MARKER: &str = ".skill-babbling";
+
+/// The files and folders a run or a set of trials writes: the only ones `--force` removes.
+const OWN_FILES: [&str; 10] = [
+    "settings.toml",
+    "episodes.jsonl",
+    "summary.json",
+    "skill.json",
+    "checkpoint.json",
+    "baseline.json",
+    "aggregate.json",
+    "aggregate.csv",
+    "scaling.json",
+    "scaling.csv",
+];
+
+/// The exclusive claim of one process on a result folder, held while the file is open.
+#[derive(Debug)]
+pub struct FolderLock {
+    _file: std::fs::File,
+}
+
+/// Claims `dir` for writing: creates it with its marker, or checks that an existing one is the
+/// tool's own (a non-empty folder without the marker is refused), then locks the marker so that
+/// a second process fails at once, naming the holder. With `force`, the tool's own files in it
+/// are removed first (nothing else is).
+pub fn claim(dir: &Path, force: bool) -> Result<FolderLock> {
+    use std::io::{Read, Seek, Write};
+    let marker = dir.join(MARKER);
+    if dir.exists() && !marker.exists() {
+        let mut entries =
+            std::fs::read_dir(dir).map_err(|e| Error::io("cannot read folder", dir, e))?;
+        if entries.next().is_some() {
+            return Err(Error::Config(format!(
+                "{} is not empty and was not made by skill-babbling: choose another --out",
+                dir.display()
+            )));
+        }
+    }
+    create_dir(dir)?;
+    let mut file = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(&marker)
+        .map_err(|e| Error::io("cannot open", &marker, e))?;
+    if let Err(std::fs::TryLockError::WouldBlock) = file.try_lock() {
+        let mut holder = String::new();
+        let _ = file.read_to_string(&mut holder);
+        return Err(Error::Config(format!(
+            "{} is in use by another skill-babbling process ({}): wait for it or choose another --out",
+            dir.display(),
+            holder.trim().lines().last().unwrap_or("pid unknown")
+        )));
+    }
+    let stamp = format!("skill-babbling result folder\npid {}\n", std::process::id());
+    file.set_len(0)
+        .and_then(|()| file.rewind())
+        .and_then(|()| file.write_all(stamp.as_bytes()))
+        .map_err(|e| Error::io("cannot write", &marker, e))?;
+    if force {
+        for name in OWN_FILES {
+            for path in [dir.join(name), temporary(&dir.join(name))] {
+                if path.exists() {
+                    std::fs::remove_file(&path)
+                        .map_err(|e| Error::io("cannot remove", &path, e))?;
+                }
+            }
+        }
+        let snapshots = dir.join("snapshots");
+        if snapshots.is_dir() {
+            std::fs::remove_dir_all(&snapshots)
+                .map_err(|e| Error::io("cannot remove", &snapshots, e))?;
+        }
+    }
+    Ok(FolderLock { _file: file })
 }

@@ -3,7 +3,7 @@
 
 use super::config::{Config, ExperimentKind};
 use super::experiment::Experiment;
-use super::files::{create_dir, read_json, write_atomic, write_json};
+use super::files::{claim, create_dir, read_json, write_atomic, write_json};
 use super::skill::Skill;
 use crate::core::{
     BabblerState, Control, EpisodeReport, Frequency, Observer, Observers, Prototypes, StopReason,
@@ -131,6 +131,7 @@ pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
             out.display()
         )));
     }
+    let _lock = claim(out, opts.force && !opts.resume)?;
     let log_path = out.join("episodes.jsonl");
     // Everything a resume rests on is checked before any file is touched.
     let resumed = if opts.resume {
@@ -152,7 +153,6 @@ pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
     } else {
         None
     };
-    create_dir(out)?;
     write_atomic(&out.join("settings.toml"), config.to_toml()?.as_bytes())?;
 
     let experiment = Experiment::new(config.clone())?;
@@ -437,22 +437,22 @@ impl EpisodeLog {
 
 impl Observer<Babbler> for EpisodeLog {
     fn start(&mut self, babbler: &Babbler) -> Result<()> {
-        if babbler.episode() == 0 {
-            if let Some(ev) = self.evaluations.at(0) {
-                self.write_line(&EpisodeLine {
-                    episode: 0,
-                    seed_index: None,
-                    prototypes: babbler.workspace().len(),
-                    added: 0,
-                    learned: 0,
-                    invalid: 0,
-                    weight_max: None,
-                    weight_mean: None,
-                    elapsed_us: None,
-                    evaluation: Some(&ev),
-                })
-                .map_err(observer_error)?;
-            }
+        if babbler.episode() == 0
+            && let Some(ev) = self.evaluations.at(0)
+        {
+            self.write_line(&EpisodeLine {
+                episode: 0,
+                seed_index: None,
+                prototypes: babbler.workspace().len(),
+                added: 0,
+                learned: 0,
+                invalid: 0,
+                weight_max: None,
+                weight_mean: None,
+                elapsed_us: None,
+                evaluation: Some(&ev),
+            })
+            .map_err(observer_error)?;
         }
         Ok(())
     }
@@ -478,7 +478,7 @@ impl Observer<Babbler> for EpisodeLog {
             evaluation: ev.as_ref(),
         })
         .map_err(observer_error)?;
-        if report.episode % self.flush_every == 0 {
+        if report.episode.is_multiple_of(self.flush_every) {
             self.flush().map_err(observer_error)?;
         }
         Ok(Control::Continue)

@@ -128,6 +128,7 @@ pub fn run_scaling(
             "the scaling study needs at least one --dof and one --learner".into(),
         ));
     }
+    let _lock = super::files::claim(&opts.out, opts.force && !opts.resume)?;
     let mut out = Vec::new();
     for &learner in learners {
         let mut rows = Vec::new();

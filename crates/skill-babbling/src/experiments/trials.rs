@@ -2,7 +2,7 @@
 //! statistics (median and quartiles over trials) per evaluation point.
 
 use super::config::{Config, ExperimentKind};
-use super::files::{create_dir, read_json, write_atomic, write_json};
+use super::files::{claim, read_json, write_atomic, write_json};
 use super::run::{self, RunMonitor, RunOptions};
 use crate::core::Valid;
 use crate::error::{Error, Result};
@@ -103,7 +103,7 @@ pub fn run_trials(base: &Valid<Config>, opts: &TrialsOptions) -> Result<Aggregat
     if opts.jobs == 0 {
         return Err(Error::setting("jobs", 0, "an integer >= 1"));
     }
-    create_dir(&opts.out)?;
+    let _lock = claim(&opts.out, opts.force && !opts.resume)?;
     write_atomic(&opts.out.join("settings.toml"), base.to_toml()?.as_bytes())?;
     let mut configs: Vec<(PathBuf, Valid<Config>)> = Vec::new();
     for i in 0..opts.trials {
@@ -181,7 +181,7 @@ pub fn run_trials_by_learner(
         }
     } else if learners.len() > 1 {
         // The shared settings also at the top, so that `--resume` finds the experiment.
-        create_dir(&opts.out)?;
+        let _lock = claim(&opts.out, opts.force)?;
         write_atomic(&opts.out.join("settings.toml"), base.to_toml()?.as_bytes())?;
         for &l in learners {
             let config = Config {

@@ -163,14 +163,14 @@ impl Elm {
         check::at_least("output dimension", n, 1)?;
         check::finite("initial outcome", x1)?;
         check::finite("initial action", y1)?;
-        if let Some(s) = &params.input_scaling {
-            if s.centre.len() != m {
-                return Err(Error::dimension(
-                    "elm.input_scaling.centre",
-                    m,
-                    s.centre.len(),
-                ));
-            }
+        if let Some(s) = &params.input_scaling
+            && s.centre.len() != m
+        {
+            return Err(Error::dimension(
+                "elm.input_scaling.centre",
+                m,
+                s.centre.len(),
+            ));
         }
         let a = params.input_range;
         // Drawn neuron by neuron, stored input by input (so the hidden layer is a sum of axpys).
@@ -342,14 +342,14 @@ impl InverseModel for Elm {
                 "ELM dimensions or P scale out of range".into(),
             ));
         }
-        if let Some(s) = &self.params.input_scaling {
-            if s.centre.len() != m {
-                return Err(Error::dimension(
-                    "elm.input_scaling.centre",
-                    m,
-                    s.centre.len(),
-                ));
-            }
+        if let Some(s) = &self.params.input_scaling
+            && s.centre.len() != m
+        {
+            return Err(Error::dimension(
+                "elm.input_scaling.centre",
+                m,
+                s.centre.len(),
+            ));
         }
         Ok(())
     }
