@@ -77,13 +77,13 @@ struct Settings {
     #[arg(long)]
     config: Option<PathBuf>,
     /// Number of joints (planar-arm).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     dof: Option<usize>,
     /// Episode budget.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     episodes: Option<u64>,
     /// Seed of the run's random stream (for trials: of the first trial).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     seed: Option<u64>,
     /// Inverse-model learner: elm or llm (trials: a comma-separated list, e.g. elm,llm).
     #[arg(long, value_delimiter = ',')]
@@ -98,7 +98,7 @@ struct Settings {
     #[arg(long)]
     lasa_shape: Option<String>,
     /// Which demonstration of the LASA shape (0-6).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     demo: Option<usize>,
     /// Mirror the demonstration (y → −y), e.g. to turn LASA's WShape into the paper's M.
     #[arg(long)]
@@ -310,12 +310,20 @@ fn real_main() -> Result<Outcome> {
             threads,
         } => {
             if let Some(t) = threads {
-                if t == 0 {
-                    bail!("invalid option --threads 0: must be at least 1");
+                let max = trials::MAX_THREADS;
+                if !(1..=max).contains(&t) {
+                    bail!("invalid option --threads {t}: must be an integer in [1, {max}]");
                 }
                 rayon::ThreadPoolBuilder::new()
                     .num_threads(t)
                     .build_global()?;
+            }
+            if settings.learner.len() > 1 {
+                bail!(
+                    "invalid option --learner: `run` takes one learner; compare several with \
+                     `skill-babbling trials {} --learner elm,llm`",
+                    settings.kind().name()
+                );
             }
             let (config, out) =
                 settings.with_output(&output, |c| PathBuf::from("runs").join(c.label()))?;

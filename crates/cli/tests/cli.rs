@@ -233,7 +233,8 @@ fn bad_settings_are_rejected_before_anything_runs() {
         ("rollouts = 0", &["rollouts", "[1, 100000]"]),
         ("sigma_act = -0.1", &["sigma_act", "-0.1", ">= 0"]),
         ("sigma_task = nan", &["sigma_task", "NaN"]),
-        ("dof = 0", &["dof", "[1, 1000]"]),
+        ("dof = 0", &["dof", "[2, 1000]"]),
+        ("dof = 1", &["`dof` = 1", "[2, 1000]"]),
         ("[elm]\nhidden = 0", &["elm.hidden"]),
         (
             "[elm]\nforgetting = 1.5",
@@ -289,6 +290,113 @@ fn bad_settings_are_rejected_before_anything_runs() {
         ]),
         &["dof"],
     );
+    // Each setting of the via-point task under its own name; nothing switched off in silence.
+    let via_cases: &[(&str, &[&str])] = &[
+        (
+            "[via]
+smoothing = 1000000",
+            &["via.smoothing", "[0, 30]"],
+        ),
+        (
+            "[via]
+jerk_alpha = inf",
+            &["via.jerk_alpha", "inf"],
+        ),
+        (
+            "[via]
+jerk_alpha = -1.0",
+            &["via.jerk_alpha", "-1"],
+        ),
+        (
+            "[via]
+jerk_alpha = nan",
+            &["via.jerk_alpha", "NaN"],
+        ),
+        (
+            "[via]
+region_radius = -1.0",
+            &["via.region_radius"],
+        ),
+        (
+            "[via]
+demo = 99",
+            &["via.demo", "99", "lasa_shape"],
+        ),
+    ];
+    for (i, (text, needles)) in via_cases.iter().enumerate() {
+        let file = dir.join(format!("v{i}.toml"));
+        std::fs::write(&file, text).unwrap();
+        let o = run(&[
+            "run",
+            "via-points",
+            "--config",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_rejected(&o, needles);
+        assert!(!out.exists(), "`{text}` left an output folder behind");
+    }
+    let o = run(&[
+        "run",
+        "via-points",
+        "--demo",
+        "99",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_rejected(&o, &["via.demo", "99"]);
+    let o = run(&[
+        "run",
+        "planar-arm",
+        "--dof",
+        "-1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_rejected(&o, &["--dof", "-1"]);
+    let o = run(&[
+        "run",
+        "planar-arm",
+        "--learner",
+        "elm,llm",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_rejected(&o, &["--learner", "trials"]);
+    let o = run(&[
+        "trials",
+        "planar-arm",
+        "--seed",
+        "18446744073709551615",
+        "--trials",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_rejected(&o, &["seed", "18446744073709551614"]);
+    assert!(
+        !out.exists(),
+        "a rejected seed left an output folder behind"
+    );
+    let o = run(&[
+        "run",
+        "planar-arm",
+        "--threads",
+        "100000",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_rejected(&o, &["--threads", "100000", "[1, 1024]"]);
+    let o = run(&[
+        "trials",
+        "planar-arm",
+        "--jobs",
+        "0",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_rejected(&o, &["jobs", "[1, 1024]"]);
     assert_rejected(
         &run(&[
             "run",

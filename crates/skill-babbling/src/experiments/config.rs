@@ -285,10 +285,15 @@ impl Config {
                     return Err(invalid("setting `start` applies to arm-height only"));
                 }
                 let dof = self.dof.unwrap_or(10);
-                if !(1..=MAX_DOF).contains(&dof) {
-                    return Err(invalid(format!(
-                        "invalid setting `dof` = {dof}: must be an integer in [1, {MAX_DOF}]"
-                    )));
+                if !(2..=MAX_DOF).contains(&dof) {
+                    return Err(Error::setting(
+                        "dof",
+                        dof,
+                        format!(
+                            "an integer in [2, {MAX_DOF}] (one joint reaches only an arc, with no \
+                             test target inside it)"
+                        ),
+                    ));
                 }
                 self.dof = Some(dof);
                 self.sigma_act
@@ -310,6 +315,7 @@ impl Config {
                     ));
                 }
                 let via = self.via.get_or_insert_with(ViaSettings::default);
+                via.check_ref()?;
                 let task = via_task(via)?;
                 via.count = Some(task.via_points().len());
                 self.sigma_act.get_or_insert(task.paper_sigma_act());

@@ -61,6 +61,54 @@ impl Default for ViaSettings {
     }
 }
 
+impl crate::core::Check for ViaSettings {
+    /// Checks the settings of the via-point task, each under its name in the file.
+    fn check_ref(&self) -> Result<()> {
+        use crate::error::check;
+        check::non_negative("via.jerk_alpha", self.jerk_alpha)?;
+        check::positive("via.region_radius", self.region_radius)?;
+        if !(10..=10_000).contains(&self.samples) {
+            return Err(Error::setting(
+                "via.samples",
+                self.samples,
+                "an integer in [10, 10000]",
+            ));
+        }
+        if let Some(w) = self.smoothing {
+            let max = self.samples / 5;
+            if w > max {
+                return Err(Error::setting(
+                    "via.smoothing",
+                    w,
+                    format!(
+                        "an integer in [0, {max}] (a fifth of the {} samples)",
+                        self.samples
+                    ),
+                ));
+            }
+        }
+        if let Some(c) = self.count {
+            check::at_least("via.count", c, 1)?;
+        }
+        if self.lasa_shape.is_none() && self.demo != 0 {
+            return Err(Error::setting(
+                "via.demo",
+                self.demo,
+                "0 for a built-in shape (`demo` chooses among the 7 demonstrations of a LASA \
+                 shape: set `lasa_shape`)",
+            ));
+        }
+        if self.lasa_shape.is_some() && self.demo > 6 {
+            return Err(Error::setting(
+                "via.demo",
+                self.demo,
+                "an integer in [0, 6] (a LASA shape has 7 demonstrations)",
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// Settings of the bin-picking task (`[bin]`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

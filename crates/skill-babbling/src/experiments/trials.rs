@@ -72,6 +72,12 @@ pub struct Aggregate {
     pub baseline: Option<Evaluation>,
 }
 
+/// The most trials one call runs.
+pub const MAX_TRIALS: usize = 10_000;
+/// The most worker threads a study or a run starts (far beyond any machine's cores: more only
+/// costs memory and start-up time).
+pub const MAX_THREADS: usize = 1024;
+
 /// The seed of trial `i` (0-based) for a base seed: consecutive, so that a trial is easy to
 /// rerun on its own with `run --seed`. `None` where the seed would pass `u64::MAX`.
 pub fn trial_seed(base: u64, i: usize) -> Option<u64> {
@@ -97,14 +103,20 @@ pub struct TrialsOptions {
 
 /// Runs the trials of `base` (each with its own seed, in parallel) and writes their statistics.
 pub fn run_trials(base: &Valid<Config>, opts: &TrialsOptions) -> Result<Aggregate> {
-    if opts.trials == 0 {
-        return Err(Error::setting("trials", 0, "an integer >= 1"));
+    if !(1..=MAX_TRIALS).contains(&opts.trials) {
+        return Err(Error::setting(
+            "trials",
+            opts.trials,
+            format!("an integer in [1, {MAX_TRIALS}]"),
+        ));
     }
-    if opts.jobs == 0 {
-        return Err(Error::setting("jobs", 0, "an integer >= 1"));
+    if !(1..=MAX_THREADS).contains(&opts.jobs) {
+        return Err(Error::setting(
+            "jobs",
+            opts.jobs,
+            format!("an integer in [1, {MAX_THREADS}]"),
+        ));
     }
-    let _lock = claim(&opts.out, opts.force && !opts.resume)?;
-    write_atomic(&opts.out.join("settings.toml"), base.to_toml()?.as_bytes())?;
     let mut configs: Vec<(PathBuf, Valid<Config>)> = Vec::new();
     for i in 0..opts.trials {
         let dir = opts.out.join(format!("trial-{:02}", i + 1));
@@ -126,6 +138,8 @@ pub fn run_trials(base: &Valid<Config>, opts: &TrialsOptions) -> Result<Aggregat
         .resolve()?;
         configs.push((dir, config));
     }
+    let _lock = claim(&opts.out, opts.force && !opts.resume)?;
+    write_atomic(&opts.out.join("settings.toml"), base.to_toml()?.as_bytes())?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.jobs)
         .build()
