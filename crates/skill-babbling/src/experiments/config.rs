@@ -108,8 +108,13 @@ pub struct Config {
     /// counts less.
     #[serde(default)]
     pub direction: bool,
-    /// Write a checkpoint (for `--resume`) every this many episodes.
+    /// Write a checkpoint (for `--resume`) every this many episodes...
     pub checkpoint_every: u64,
+    /// ...but not more often than every this many seconds of wall time (0: at every
+    /// `checkpoint_every` episodes). A checkpoint of the 10-joint arm is 1.4 MB, about 10 ms to
+    /// write: at every 100 episodes that would slow a run by 40-90 %.
+    #[serde(default = "default_checkpoint_seconds")]
+    pub checkpoint_seconds: f64,
     /// Episodes after which the models and the episode's rollouts are saved in `snapshots/`
     /// (the arm-height figures use them).
     #[serde(default)]
@@ -136,6 +141,10 @@ pub struct Config {
     /// the paper's 2/V when resolving.
     #[serde(skip)]
     pub elm_range_default: bool,
+}
+
+fn default_checkpoint_seconds() -> f64 {
+    5.0
 }
 
 /// The largest arm this tool builds; far beyond the paper's 50 joints.
@@ -166,6 +175,7 @@ impl Config {
             parallel: false,
             direction: false,
             checkpoint_every: 100,
+            checkpoint_seconds: default_checkpoint_seconds(),
             snapshots: Vec::new(),
             dof: None,
             start: None,
@@ -412,6 +422,12 @@ impl Check for Config {
         }
         at_least_one("eval_every", self.eval_every)?;
         at_least_one("checkpoint_every", self.checkpoint_every)?;
+        crate::error::check::in_range(
+            "checkpoint_seconds",
+            self.checkpoint_seconds,
+            0.0,
+            86_400.0,
+        )?;
         if let Some(p) = self.patience {
             at_least_one("patience", p)?;
         }

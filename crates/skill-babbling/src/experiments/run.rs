@@ -180,6 +180,8 @@ pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
     let mut checkpoints = Checkpointer {
         path: checkpoint_path,
         settings: (*config).clone(),
+        min_interval: std::time::Duration::from_secs_f64(c.checkpoint_seconds),
+        last: None,
     };
     let mut observers = Observers::new()
         .with(&mut evaluator, eval_frequency)
@@ -489,10 +491,14 @@ impl Observer<Babbler> for EpisodeLog {
     }
 }
 
-/// Writes `checkpoint.json` (register it with the checkpoint period).
+/// Writes `checkpoint.json` (register it with the checkpoint period in episodes); after the
+/// first one, at most once per `min_interval` of wall time, so that its cost per episode stays
+/// small whatever the model's size.
 pub struct Checkpointer {
     path: PathBuf,
     settings: Config,
+    min_interval: std::time::Duration,
+    last: Option<std::time::Instant>,
 }
 
 impl Checkpointer {
@@ -511,7 +517,10 @@ impl Checkpointer {
 
 impl Observer<Babbler> for Checkpointer {
     fn episode(&mut self, babbler: &Babbler, _report: &EpisodeReport) -> Result<Control> {
-        self.save(babbler).map_err(observer_error)?;
+        if self.last.is_none_or(|t| t.elapsed() >= self.min_interval) {
+            self.save(babbler).map_err(observer_error)?;
+            self.last = Some(std::time::Instant::now());
+        }
         Ok(Control::Continue)
     }
 }
