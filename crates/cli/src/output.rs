@@ -58,6 +58,12 @@ pub fn print_summary(summary: &Summary, out: &Path) {
     if let Some(ev) = &summary.baseline_evaluation {
         print_sets("baseline: ", ev);
     }
+    if summary.invalid_share > 0.0 {
+        println!(
+            "  failed rollouts: {:.2} % (non-finite or out-of-bounds outcomes, never learned)",
+            100.0 * summary.invalid_share
+        );
+    }
     if let Some(t) = &summary.time_per_episode_us {
         println!(
             "  time per episode (algorithm only): median {:.1} µs",

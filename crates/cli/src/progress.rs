@@ -15,6 +15,8 @@ pub struct Progress {
     /// One bar for several runs (trials): it counts episodes and shows no run's details.
     shared: bool,
     stop: Arc<AtomicBool>,
+    /// Failed and all rollouts seen, for the bar's invalid share.
+    counts: std::sync::Mutex<(u64, u64)>,
 }
 
 impl Progress {
@@ -61,7 +63,12 @@ impl Progress {
         } else {
             ProgressBar::hidden()
         };
-        Ok(Progress { bar, shared, stop })
+        Ok(Progress {
+            bar,
+            shared,
+            stop,
+            counts: Default::default(),
+        })
     }
 
     /// Clears the bar.
@@ -101,8 +108,19 @@ impl RunMonitor for Progress {
                 )
             })
             .unwrap_or_default();
+        let (invalid, all) = {
+            let mut c = self.counts.lock().unwrap_or_else(|e| e.into_inner());
+            c.0 += report.invalid as u64;
+            c.1 += report.weights.len() as u64;
+            *c
+        };
+        let failed = if invalid > 0 {
+            format!("  failed {:.1} %", 100.0 * invalid as f64 / all as f64)
+        } else {
+            String::new()
+        };
         self.bar
-            .set_message(format!("prototypes {}{err}", report.prototypes));
+            .set_message(format!("prototypes {}{err}{failed}", report.prototypes));
     }
 
     fn stop_requested(&self) -> bool {

@@ -53,6 +53,7 @@ fn main() -> skill_babbling::Result<()> {
         &StopRule {
             max_episodes: Some(2000),
             patience: Some(100),
+            idle_limit: None,
         },
         &mut Observers::new(),
     )?;

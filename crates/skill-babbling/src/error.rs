@@ -60,6 +60,16 @@ pub enum Error {
         /// The episode whose update broke the model.
         episode: u64,
     },
+    /// A run in which nothing was learned for many episodes in a row.
+    #[error(
+        "nothing was learned in {episodes} episodes in a row: every rollout was invalid (a \
+         non-finite outcome, or one outside the plant's outcome bounds) or weighted 0 by the \
+         criteria; check the plant and the criteria"
+    )]
+    NothingLearned {
+        /// The limit that was reached.
+        episodes: u64,
+    },
     /// A plant that could not execute a batch at all (a lost connection, an exception in a
     /// simulator), as opposed to a failed rollout, which it reports as a non-finite outcome.
     #[error("the plant failed: {0}")]

@@ -162,6 +162,7 @@ fn patience_stops_a_converged_run() {
             &StopRule {
                 max_episodes: Some(5000),
                 patience: Some(30),
+                idle_limit: None,
             },
             &mut Observers::new(),
         )
@@ -527,4 +528,71 @@ fn a_diverged_model_stops_the_run() {
     );
     assert!(err.to_string().contains("diverged in episode"), "{err}");
     assert!(b.episode() < 50);
+}
+
+/// A plant whose every execution fails, or whose outcomes leave its declared box.
+struct Broken {
+    outcome: f64,
+    bounds: ActionBounds,
+}
+
+impl Plant for Broken {
+    fn action_dim(&self) -> usize {
+        2
+    }
+    fn outcome_dim(&self) -> usize {
+        1
+    }
+    fn outcome_bounds(&self) -> Option<&ActionBounds> {
+        Some(&self.bounds)
+    }
+    fn rollout(&self, y: &[f64]) -> Rollout {
+        // The demonstration (all zeros) works; everything else fails.
+        Rollout::outcome(vec![if y.iter().all(|v| *v == 0.0) {
+            0.0
+        } else {
+            self.outcome
+        }])
+    }
+}
+
+/// Outcomes outside the plant's outcome bounds are counted invalid like NaN, and a run that
+/// learns nothing for `idle_limit` episodes stops with an error instead of babbling on.
+#[test]
+fn failing_plants_are_counted_and_stop_the_run() {
+    for outcome in [f64::NAN, 1e300, 1e6] {
+        let plant = Broken {
+            outcome,
+            bounds: ActionBounds::new(vec![-10.0], vec![10.0]).unwrap(),
+        };
+        let mut b = SkillBabbler::builder(
+            BabblingParams::new(10, 0.1).check().unwrap(),
+            ElmParams::default().check().unwrap(),
+            Prototypes::new(1, 0.05).unwrap(),
+            GaussianNoise::isotropic(0.3).unwrap(),
+        )
+        .start_on(&plant, vec![0.0, 0.0])
+        .unwrap();
+        let r = b.step(&plant).unwrap();
+        assert_eq!(
+            (r.invalid, r.learned, r.added.len()),
+            (10, 0, 0),
+            "{outcome}"
+        );
+        let stop = StopRule {
+            idle_limit: Some(25),
+            ..StopRule::after(1000)
+        };
+        let err = b.run(&plant, &stop, &mut Observers::new()).unwrap_err();
+        assert!(
+            matches!(err, skill_babbling::Error::NothingLearned { episodes: 25 }),
+            "{err}"
+        );
+        assert_eq!(b.episode(), 25);
+        assert_eq!(
+            b.workspace().len(),
+            1,
+            "a failed outcome became a prototype"
+        );
+    }
 }

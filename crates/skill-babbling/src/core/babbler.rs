@@ -74,6 +74,9 @@ pub struct BabblerState<G, W> {
     pub episode: u64,
     /// Episodes since the workspace model last grew.
     pub since_growth: u64,
+    /// Episodes since a rollout was last learned.
+    #[serde(default)]
+    pub since_learned: u64,
     /// The run's random stream, where it stands.
     pub rng: BabbleRng,
     /// The inverse model.
@@ -102,9 +105,11 @@ pub struct SkillBabbler<G, W> {
     criteria: Vec<Box<dyn Criterion>>,
     params: Valid<BabblingParams>,
     bounds: Option<ActionBounds>,
+    outcome_bounds: Option<ActionBounds>,
     rng: BabbleRng,
     episode: u64,
     since_growth: u64,
+    since_learned: u64,
     x_ini: Vec<f64>,
     y_ini: Vec<f64>,
     samples: Samples,
@@ -122,6 +127,7 @@ pub struct SkillBabblerBuilder<L, W> {
     criteria: Vec<Box<dyn Criterion>>,
     params: Valid<BabblingParams>,
     bounds: Option<ActionBounds>,
+    outcome_bounds: Option<ActionBounds>,
     seed: u64,
 }
 
@@ -144,6 +150,7 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
             criteria: Vec::new(),
             params,
             bounds: None,
+            outcome_bounds: None,
             seed: 0,
         }
     }
@@ -181,6 +188,14 @@ impl<L: Learner, W: WorkspaceModel> SkillBabblerBuilder<L, W> {
         self
     }
 
+    /// The box that valid outcomes lie in (default: the plant's in
+    /// [`SkillBabblerBuilder::start_on`], none in [`SkillBabblerBuilder::start`]): an outcome
+    /// outside it is a failed execution, counted invalid and never learned.
+    pub fn outcome_bounds(mut self, bounds: ActionBounds) -> Self {
+        self.outcome_bounds = Some(bounds);
+        self
+    }
+
     /// Executes the demonstration `y_ini` (length N) on `plant`, clipped to its bounds, and
     /// starts the babbler on it (Algorithm 1, lines 1-2).
     pub fn start_on<P: Plant + ?Sized>(
@@ -197,6 +212,9 @@ impl<L: Learner, W: WorkspaceModel> SkillBabblerBuilder<L, W> {
         check::finite("initial action", &y_ini)?;
         if self.bounds.is_none() {
             self.bounds = plant.action_bounds().cloned();
+        }
+        if self.outcome_bounds.is_none() {
+            self.outcome_bounds = plant.outcome_bounds().cloned();
         }
         if let Some(b) = &self.bounds {
             b.clip(&mut y_ini);
@@ -233,8 +251,16 @@ impl<L: Learner, W: WorkspaceModel> SkillBabblerBuilder<L, W> {
             }
             b.clip(&mut y_ini);
         }
-        if x_ini.iter().any(|v| !v.is_finite()) {
+        if x_ini.iter().any(|v| !v.is_finite())
+            || self
+                .outcome_bounds
+                .as_ref()
+                .is_some_and(|b| !b.contains(&x_ini))
+        {
             return Err(Error::InvalidStart(x_ini));
+        }
+        if let Some(b) = self.outcome_bounds.as_ref().filter(|b| b.dim() != m) {
+            return Err(Error::dimension("outcome bounds", m, b.dim()));
         }
         let mut workspace = self.workspace;
         if workspace.dim() != m {
@@ -264,9 +290,11 @@ impl<L: Learner, W: WorkspaceModel> SkillBabblerBuilder<L, W> {
             criteria,
             params: self.params,
             bounds: self.bounds,
+            outcome_bounds: self.outcome_bounds,
             rng,
             episode: 0,
             since_growth: 0,
+            since_learned: 0,
             x_ini,
             y_ini,
             samples: Samples::new(m, n),
@@ -385,7 +413,13 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
         let valid: Vec<bool> = rollouts
             .iter()
             .zip(p.actions.iter())
-            .map(|(ro, y)| ro.outcome.iter().chain(y).all(|v| v.is_finite()))
+            .map(|(ro, y)| {
+                ro.outcome.iter().chain(y).all(|v| v.is_finite())
+                    && self
+                        .outcome_bounds
+                        .as_ref()
+                        .is_none_or(|b| b.contains(&ro.outcome))
+            })
             .collect();
         // Weighing changes nothing, so a criterion's error leaves the proposal pending.
         let weights = self.weigh(&EpisodeView {
@@ -419,6 +453,11 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
         self.episode += 1;
         self.since_growth = if added.is_empty() {
             self.since_growth + 1
+        } else {
+            0
+        };
+        self.since_learned = if self.samples.is_empty() {
+            self.since_learned + 1
         } else {
             0
         };
@@ -506,6 +545,9 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
             if stop.max_episodes.is_some_and(|max| self.episode >= max) {
                 break StopReason::Budget;
             }
+            if let Some(limit) = stop.idle_limit.filter(|&l| self.since_learned >= l) {
+                return Err(Error::NothingLearned { episodes: limit });
+            }
             if stop.patience.is_some_and(|p| self.since_growth >= p) {
                 break StopReason::Converged;
             }
@@ -577,6 +619,7 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
         BabblerState {
             episode: self.episode,
             since_growth: self.since_growth,
+            since_learned: self.since_learned,
             rng: self.rng.clone(),
             model: self.model.clone(),
             workspace: self.workspace.clone(),
@@ -623,6 +666,7 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
         }
         self.episode = state.episode;
         self.since_growth = state.since_growth;
+        self.since_learned = state.since_learned;
         self.rng = state.rng;
         self.model = state.model;
         self.workspace = state.workspace;

@@ -59,7 +59,8 @@ pub struct EpisodeReport {
     pub added: Vec<usize>,
     /// Prototypes in the workspace model after this episode.
     pub prototypes: usize,
-    /// Rollouts with a non-finite outcome or action (weight 0).
+    /// Rollouts with a non-finite outcome or action, or an outcome outside the outcome bounds
+    /// (weight 0).
     pub invalid: usize,
     /// Rollouts learned (weight > 0).
     pub learned: usize,
@@ -88,6 +89,10 @@ pub struct StopRule {
     pub max_episodes: Option<u64>,
     /// Stop once the workspace model has not grown for this many episodes.
     pub patience: Option<u64>,
+    /// Fail once this many episodes in a row learned nothing (every rollout invalid or
+    /// weighted 0): a plant that fails every execution, or criteria that reject everything.
+    #[serde(default)]
+    pub idle_limit: Option<u64>,
 }
 
 impl StopRule {
@@ -96,6 +101,7 @@ impl StopRule {
         StopRule {
             max_episodes: Some(episodes),
             patience: None,
+            idle_limit: None,
         }
     }
 }

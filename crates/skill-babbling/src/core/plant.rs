@@ -157,6 +157,11 @@ pub trait Plant: Send + Sync {
     fn action_bounds(&self) -> Option<&ActionBounds> {
         None
     }
+    /// The box its outcomes can lie in (e.g. an arm's reach): an outcome outside it is a failed
+    /// execution, counted invalid and never learned.
+    fn outcome_bounds(&self) -> Option<&ActionBounds> {
+        None
+    }
     /// Executes `action` (length N, already clipped to [`Plant::action_bounds`]) and returns
     /// what happened.
     fn rollout(&self, action: &[f64]) -> Rollout;
@@ -199,6 +204,9 @@ macro_rules! forward_plant {
             }
             fn action_bounds(&self) -> Option<&ActionBounds> {
                 (**self).action_bounds()
+            }
+            fn outcome_bounds(&self) -> Option<&ActionBounds> {
+                (**self).outcome_bounds()
             }
             fn rollout(&self, action: &[f64]) -> Rollout {
                 (**self).rollout(action)

@@ -89,6 +89,10 @@ pub struct Config {
     /// Stop earlier once the workspace model has not grown for this many episodes.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub patience: Option<u64>,
+    /// Fail once this many episodes in a row learned nothing (a plant whose every execution
+    /// fails, criteria that reject everything).
+    #[serde(default = "default_idle_limit")]
+    pub idle_limit: u64,
     /// R, rollouts per episode.
     pub rollouts: usize,
     /// γ, radius of the workspace model's spheres.
@@ -143,6 +147,10 @@ pub struct Config {
     pub elm_range_default: bool,
 }
 
+fn default_idle_limit() -> u64 {
+    200
+}
+
 fn default_checkpoint_seconds() -> f64 {
     5.0
 }
@@ -162,6 +170,7 @@ impl Config {
             // Alg. 1 line 17 stops when the workspace model stops growing; off by default so
             // that runs of one experiment have one length (docs/design.md §1).
             patience: None,
+            idle_limit: default_idle_limit(),
             // Sect. 4.2: R = 10 rollouts per episode.
             rollouts: 10,
             // Sect. 4.2: γ = 0.1 m.
@@ -422,6 +431,7 @@ impl Check for Config {
         }
         at_least_one("eval_every", self.eval_every)?;
         at_least_one("checkpoint_every", self.checkpoint_every)?;
+        at_least_one("idle_limit", self.idle_limit)?;
         crate::error::check::in_range(
             "checkpoint_seconds",
             self.checkpoint_seconds,

@@ -90,6 +90,10 @@ pub struct Summary {
     pub time_per_episode_us: Option<ErrorStats>,
     /// Sum of that time over all episodes, seconds.
     pub algorithm_seconds: f64,
+    /// Share of all rollouts that failed: a non-finite outcome or action, or an outcome outside
+    /// the plant's outcome bounds.
+    #[serde(default)]
+    pub invalid_share: f64,
 }
 
 /// A file of `snapshots/`: the models after one episode and that episode's exploration.
@@ -163,7 +167,9 @@ pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
         write_json(&out.join("baseline.json"), b)?;
     }
     let timings: Timings = Arc::default();
+    let invalid = Arc::new(std::sync::atomic::AtomicU64::new(0));
     if let Some((ckpt, history)) = resumed {
+        invalid.store(history.invalid, std::sync::atomic::Ordering::Relaxed);
         let episode = ckpt.state.episode;
         babbler.restore(ckpt.state)?;
         evaluator.restore(history.evaluations, episode);
@@ -177,6 +183,7 @@ pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
     let c = &*config;
     let mut log = EpisodeLog::open(&log_path, evaluations.clone(), timings.clone())?
         .flush_every(c.checkpoint_every);
+    log.invalid = invalid.clone();
     let mut checkpoints = Checkpointer {
         path: checkpoint_path,
         settings: (*config).clone(),
@@ -210,6 +217,7 @@ pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
     let stop = StopRule {
         max_episodes: Some(c.episodes),
         patience: c.patience,
+        idle_limit: Some(c.idle_limit),
     };
     let reason = babbler.run(&**experiment.plant(), &stop, &mut observers)?;
     drop(observers);
@@ -230,6 +238,8 @@ pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
         baseline_evaluation,
         time_per_episode_us: error_stats(&elapsed_us),
         algorithm_seconds: elapsed_us.iter().sum::<f64>() * 1e-6,
+        invalid_share: invalid.load(std::sync::atomic::Ordering::Relaxed) as f64
+            / (babbler.episode().max(1) * c.rollouts as u64) as f64,
     };
     write_json(&out.join("summary.json"), &summary)?;
     Ok(summary)
@@ -308,6 +318,8 @@ struct Replayed {
     evaluations: Vec<Evaluation>,
     /// The time of each episode, microseconds.
     elapsed_us: Vec<f64>,
+    /// Invalid rollouts over those episodes.
+    invalid: u64,
 }
 
 /// Replays `episodes.jsonl` up to `episode`: lines after it, and a torn last line (a run killed
@@ -322,6 +334,7 @@ fn replay_log(path: &Path, episode: u64) -> Result<Replayed> {
         lines: Vec::new(),
         evaluations: Vec::new(),
         elapsed_us: Vec::new(),
+        invalid: 0,
     };
     let mut next = 1;
     for line in text.split(|&b| b == b'\n') {
@@ -400,6 +413,7 @@ pub struct EpisodeLog {
     evaluations: EvaluationLog,
     timings: Timings,
     flush_every: u64,
+    invalid: Arc<std::sync::atomic::AtomicU64>,
 }
 
 impl EpisodeLog {
@@ -415,6 +429,7 @@ impl EpisodeLog {
             evaluations,
             timings,
             flush_every: 1,
+            invalid: Arc::default(),
         })
     }
 
@@ -465,6 +480,8 @@ impl Observer<Babbler> for EpisodeLog {
             .lock()
             .unwrap_or_else(|e| e.into_inner())
             .push(us);
+        self.invalid
+            .fetch_add(report.invalid as u64, std::sync::atomic::Ordering::Relaxed);
         let ev = self.evaluations.at(report.episode);
         let r = report.weights.len() as f64;
         self.write_line(&EpisodeLine {

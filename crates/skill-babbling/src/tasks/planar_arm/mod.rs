@@ -22,6 +22,8 @@ pub use workspace::{
 pub struct PlanarArm {
     lengths: Vec<f64>,
     bounds: ActionBounds,
+    /// The square of side twice the reach: no outcome of a working arm lies outside it.
+    reach_box: ActionBounds,
 }
 
 /// The paper's exploration noise for an N-joint arm, σ_act = 0.2·√(10/N) rad (Sect. 4.3: the
@@ -63,7 +65,15 @@ impl PlanarArm {
         for (i, &l) in lengths.iter().enumerate() {
             check::positive(&format!("link length[{i}]"), l)?;
         }
-        Ok(PlanarArm { lengths, bounds })
+        let reach: f64 = lengths.iter().sum();
+        // A hair wider than the reach, so that rounding never rejects a stretched arm.
+        let r = reach * (1.0 + 1e-9);
+        let reach_box = ActionBounds::new(vec![-r, -r], vec![r, r])?;
+        Ok(PlanarArm {
+            lengths,
+            bounds,
+            reach_box,
+        })
     }
 
     /// Number of joints (= links) N.
@@ -140,6 +150,9 @@ impl Plant for PlanarArm {
     }
     fn action_bounds(&self) -> Option<&ActionBounds> {
         Some(&self.bounds)
+    }
+    fn outcome_bounds(&self) -> Option<&ActionBounds> {
+        Some(&self.reach_box)
     }
     fn rollout(&self, action: &[f64]) -> Rollout {
         Rollout::outcome(self.end_effector(action).to_vec())
