@@ -60,7 +60,7 @@ impl Plant for PyPlant {
             .unwrap_or_else(|| Rollout::outcome(vec![f64::NAN; self.m]))
     }
     fn rollout_batch(&self, actions: &[f64], _parallel: bool) -> Result<Vec<Rollout>> {
-        if actions.len() % self.n != 0 {
+        if !actions.len().is_multiple_of(self.n) {
             return Err(Error::dimension("actions", self.n, actions.len()));
         }
         Python::attach(|py| self.call(py, actions)).map_err(|e| keep(&self.failure, e))
@@ -98,7 +98,11 @@ enum Kind {
     /// `f(seed, targets, actions, outcomes) -> R weights`.
     Weights(Py<PyAny>),
     /// `cost(outcomes (R, M)) -> R costs`, weighed by a softmax.
-    Softmax { cost: Py<PyAny>, alpha: f64, sum: bool },
+    Softmax {
+        cost: Py<PyAny>,
+        alpha: f64,
+        sum: bool,
+    },
     /// `inside(outcomes (R, M)) -> R booleans`.
     Region(Py<PyAny>),
 }
@@ -116,7 +120,11 @@ impl PyCriterion {
         match &self.kind {
             Kind::Weights(f) => {
                 let out = f.bind(py).call1(episode_args(py, ep)?)?;
-                let v = vector(&out, &format!("weights of criterion `{}`", self.name), Some(r))?;
+                let v = vector(
+                    &out,
+                    &format!("weights of criterion `{}`", self.name),
+                    Some(r),
+                )?;
                 w.copy_from_slice(&v);
             }
             Kind::Region(f) => {
@@ -128,7 +136,11 @@ impl PyCriterion {
             }
             Kind::Softmax { cost, alpha, sum } => {
                 let out = cost.bind(py).call1((outcomes_array(py, ep),))?;
-                let mut c = vector(&out, &format!("costs of criterion `{}`", self.name), Some(r))?;
+                let mut c = vector(
+                    &out,
+                    &format!("costs of criterion `{}`", self.name),
+                    Some(r),
+                )?;
                 for (c, v) in c.iter_mut().zip(ep.valid) {
                     if !v {
                         *c = f64::NAN;
@@ -168,7 +180,7 @@ impl Criterion for PyCriterion {
 }
 
 /// The feasibility criterion (17): weight 1 for rollouts the plant reported feasible, 0 otherwise.
-#[pyclass(module = "skill_babbling", frozen)]
+#[pyclass(module = "skill_babbling", name = "Feasible", frozen)]
 pub struct PyFeasible;
 
 #[pymethods]
@@ -187,7 +199,7 @@ impl PyFeasible {
 
 /// Goal babbling's direction criterion: weight ½(1 + cos) of the angle between a rollout's
 /// target offset and its outcome offset from the seed.
-#[pyclass(module = "skill_babbling", frozen)]
+#[pyclass(module = "skill_babbling", name = "Direction", frozen)]
 pub struct PyDirection;
 
 #[pymethods]
@@ -208,7 +220,7 @@ impl PyDirection {
 ///
 /// Either a box, `InRegion(lower=(M,), upper=(M,))` in task-space units (checked in Rust), or
 /// a callable `InRegion(inside)` mapping the episode's outcomes (R, M) to R booleans.
-#[pyclass(module = "skill_babbling", frozen)]
+#[pyclass(module = "skill_babbling", name = "InRegion", frozen)]
 pub struct PyInRegion {
     inside: Option<Py<PyAny>>,
     lower: Option<Vec<f64>>,
@@ -280,18 +292,23 @@ impl PyInRegion {
     }
     fn __repr__(&self) -> String {
         match (&self.lower, &self.upper) {
-            (Some(l), Some(u)) => format!("InRegion(lower={l:?}, upper={u:?}, name={:?})", self.name),
+            (Some(l), Some(u)) => {
+                format!("InRegion(lower={l:?}, upper={u:?}, name={:?})", self.name)
+            }
             _ => format!("InRegion(<callable>, name={:?})", self.name),
         }
     }
 }
+
+/// The constructor arguments of a [`PySoftmax`], for pickling.
+type SoftmaxArgs = (Py<PyAny>, f64, String, String);
 
 /// A softmax over a cost of each rollout (14): `exp(-alpha (J_i - min_j J_j))`, so the
 /// cheapest rollout gets 1 (`norm="max"`), or normalised to sum 1 (`norm="sum"`, as printed).
 ///
 /// `cost` maps the episode's outcomes (R, M) to R costs (any unit; `alpha` is per that unit);
 /// a non-finite cost gives weight 0.
-#[pyclass(module = "skill_babbling", frozen)]
+#[pyclass(module = "skill_babbling", name = "Softmax", frozen)]
 pub struct PySoftmax {
     cost: Py<PyAny>,
     alpha: f64,
@@ -326,9 +343,7 @@ impl PySoftmax {
             name,
         })
     }
-    fn __reduce__<'py>(
-        slf: &Bound<'py, Self>,
-    ) -> PyResult<(Bound<'py, PyAny>, (Py<PyAny>, f64, String, String))> {
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, SoftmaxArgs)> {
         let me = slf.get();
         Ok((
             slf.get_type().into_any(),
@@ -372,11 +387,16 @@ pub fn criterion(
                 )));
             }
             let b = ActionBounds::new(lo.clone(), hi.clone()).map_err(lib_err)?;
-            return Ok(Box::new(InRegion::new(r.name.clone(), move |x: &[f64]| {
-                b.contains(x)
-            })));
+            return Ok(Box::new(InRegion::new(
+                r.name.clone(),
+                move |x: &[f64]| b.contains(x),
+            )));
         }
-        let f = r.inside.as_ref().expect("a callable region").clone_ref(obj.py());
+        let f = r
+            .inside
+            .as_ref()
+            .expect("a callable region")
+            .clone_ref(obj.py());
         return Ok(Box::new(PyCriterion {
             name: r.name.clone(),
             kind: Kind::Region(f),

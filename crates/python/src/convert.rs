@@ -117,8 +117,7 @@ pub fn rows(
         None => format!("(K, {cols})"),
     };
     let single = one_d && shape.len() == 1 && shape[0] == cols;
-    let ok = single
-        || (shape.len() == 2 && shape[1] == cols && rows.is_none_or(|r| r == shape[0]));
+    let ok = single || (shape.len() == 2 && shape[1] == cols && rows.is_none_or(|r| r == shape[0]));
     if !ok {
         return Err(PyValueError::new_err(format!(
             "`{name}` must have shape {expected}, got shape {}",
@@ -191,9 +190,11 @@ pub fn array1<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
 }
 
 /// Python `json.loads` of a serialisable value.
-pub fn to_python<'py>(py: Python<'py>, value: &impl serde::Serialize) -> PyResult<Bound<'py, PyAny>> {
-    let text =
-        serde_json::to_string(value).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+pub fn to_python<'py>(
+    py: Python<'py>,
+    value: &impl serde::Serialize,
+) -> PyResult<Bound<'py, PyAny>> {
+    let text = serde_json::to_string(value).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     py.import("json")?.getattr("loads")?.call1((text,))
 }
 

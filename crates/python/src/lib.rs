@@ -1,3 +1,29 @@
+//! Python bindings of skill babbling (Reinhart 2017), the extension module
+//! `skill_babbling._core`; the package `skill_babbling` re-exports it.
+
+mod babbler;
+mod callables;
+mod convert;
+mod experiment;
+
 use pyo3::prelude::*;
+
 #[pymodule]
-fn _core(_m: &Bound<'_, PyModule>) -> PyResult<()> { Ok(()) }
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<babbler::PyBabbler>()?;
+    m.add_class::<babbler::PyProposal>()?;
+    m.add_class::<babbler::PyReport>()?;
+    m.add_class::<babbler::PySkill>()?;
+    m.add_class::<callables::PyFeasible>()?;
+    m.add_class::<callables::PyDirection>()?;
+    m.add_class::<callables::PyInRegion>()?;
+    m.add_class::<callables::PySoftmax>()?;
+    m.add_class::<experiment::PyExperiment>()?;
+    m.add_class::<experiment::PyExperimentPlant>()?;
+    m.add_class::<experiment::PyTestSet>()?;
+    m.add_class::<experiment::PyDmp>()?;
+    m.add_function(wrap_pyfunction!(babbler::load, m)?)?;
+    m.add_function(wrap_pyfunction!(experiment::run_experiment, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,123 @@
+"""Skill babbling (R. F. Reinhart, Autonomous Robots 2017) from Python.
+
+Autonomous exploration of a parameterized motor skill from a single demonstration: a
+:class:`Babbler` proposes actions, your plant (a NumPy function, a simulator, a robot)
+executes them, the babbler learns the inverse model ``targets -> actions``.
+
+Arrays are float64 NumPy arrays; float32, integer arrays and lists are converted. Shapes use
+R (rollouts per episode), N (action dimension), M (outcome / task-space dimension), K (any
+number of rows), P (prototypes).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, asdict
+from typing import Any, Dict, Optional
+
+from . import _core
+from ._core import (
+    Babbler,
+    Dmp,
+    EpisodeReport,
+    Proposal,
+    Skill,
+    load,
+    run_experiment as _run_experiment,
+    __version__,
+)
+
+from ._core import Direction, Feasible, InRegion, Softmax
+
+from . import experiments  # noqa: E402
+
+
+@dataclass(frozen=True)
+class Elm:
+    """Settings of the extreme learning machine (the paper's defaults where None).
+
+    hidden: H hidden neurons; input_range: input weights from U[-a, a]; bias_range: biases
+    from U[-b, b]; epsilon: RLS ridge; forgetting: RLS forgetting factor in (0, 1];
+    rule: "weighted" (paper) or another RLS rule of the library; update: "batch" or
+    "per-sample".
+    """
+
+    hidden: Optional[int] = None
+    input_range: Optional[float] = None
+    bias_range: Optional[float] = None
+    epsilon: Optional[float] = None
+    forgetting: Optional[float] = None
+    rule: Optional[str] = None
+    update: Optional[str] = None
+
+    def _settings(self) -> Dict[str, Any]:
+        d = {k: v for k, v in asdict(self).items() if v is not None}
+        d["kind"] = "elm"
+        return d
+
+
+@dataclass(frozen=True)
+class Llm:
+    """Settings of the locally linear model: radius d (task-space units, default γ) and
+    learning_rate η (default 0.25)."""
+
+    radius: Optional[float] = None
+    learning_rate: Optional[float] = None
+
+    def _settings(self) -> Dict[str, Any]:
+        d = {k: v for k, v in asdict(self).items() if v is not None}
+        d["kind"] = "llm"
+        return d
+
+
+def run_experiment(
+    name: str,
+    seed: Optional[int] = None,
+    episodes: Optional[int] = None,
+    out: Optional[str] = None,
+    resume: bool = False,
+    force: bool = False,
+    settings: Optional[Dict[str, Any]] = None,
+) -> Dict[str, Any]:
+    """Runs a paper experiment exactly as ``skill-babbling run`` does and returns its summary.
+
+    ``name``: "planar-arm", "arm-height", "via-points" or "bin-picking". Writes the run folder
+    ``out`` (default ``runs/<name>-seed<seed>``): settings.toml, logs, checkpoint, skill.json,
+    summary.json. ``settings`` is a dict of settings over the paper's (the keys of
+    settings.toml). The GIL is released while it runs; Ctrl-C stops it after the current
+    episode (resumable with ``resume=True``) and raises KeyboardInterrupt.
+    """
+    return _run_experiment(
+        name,
+        seed=seed,
+        episodes=episodes,
+        out=None if out is None else str(out),
+        resume=resume,
+        force=force,
+        settings=settings,
+    )
+
+
+def _unpickle_babbler(origin: str, state: str, criteria: tuple) -> Babbler:
+    return Babbler._restore(origin, state, list(criteria))
+
+
+def _call(f):
+    return f()
+
+
+__all__ = [
+    "Babbler",
+    "Proposal",
+    "EpisodeReport",
+    "Skill",
+    "Elm",
+    "Llm",
+    "Softmax",
+    "InRegion",
+    "Feasible",
+    "Direction",
+    "Dmp",
+    "load",
+    "run_experiment",
+    "experiments",
+]

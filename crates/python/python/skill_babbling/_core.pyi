@@ -1,0 +1,203 @@
+"""Type stubs of the extension module ``skill_babbling._core``.
+
+Shapes: R rollouts per episode, N action dimension, M outcome (task-space) dimension, K any
+number of rows, P prototypes. Arrays are float64; float32, integer arrays and lists given as
+arguments are converted.
+"""
+
+from os import PathLike
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union, overload
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+ArrayLike = npt.ArrayLike
+F64 = npt.NDArray[np.float64]
+Bools = npt.NDArray[np.bool_]
+PlantFn = Callable[[F64], Union[ArrayLike, Tuple[ArrayLike, ArrayLike]]]
+CriterionFn = Callable[[F64, F64, F64, F64], ArrayLike]
+CriterionLike = Union["Softmax", "InRegion", "Feasible", "Direction", CriterionFn]
+
+class Proposal:
+    """One episode's proposal."""
+    episode: int
+    seed_index: int
+    seed: F64  # (M,)
+    seed_action: F64  # (N,)
+    targets: F64  # (R, M)
+    actions: F64  # (R, N)
+
+class EpisodeReport:
+    """What one episode did."""
+    episode: int
+    seed_index: int
+    seed: F64  # (M,)
+    targets: F64  # (R, M)
+    actions: F64  # (R, N)
+    outcomes: F64  # (R, M)
+    feasible: List[bool]  # R
+    weights: F64  # (R,)
+    added: List[int]
+    prototypes: int
+    invalid: int
+    learned: int
+    elapsed: float  # seconds
+
+class Feasible:
+    def __init__(self) -> None: ...
+
+class Direction:
+    def __init__(self) -> None: ...
+
+class InRegion:
+    def __init__(
+        self,
+        inside: Optional[Callable[[F64], ArrayLike]] = None,
+        *,
+        lower: Optional[ArrayLike] = None,
+        upper: Optional[ArrayLike] = None,
+        name: str = "region",
+    ) -> None: ...
+
+class Softmax:
+    def __init__(
+        self, cost: Callable[[F64], ArrayLike], alpha: float = 1.0, norm: str = "max", name: str = "softmax"
+    ) -> None: ...
+
+class Babbler:
+    def __init__(
+        self,
+        initial_action: ArrayLike,
+        initial_outcome: ArrayLike,
+        rollouts: int = 10,
+        gamma: float = 0.1,
+        sigma_act: Union[float, ArrayLike, None] = None,
+        sigma_task: Optional[float] = None,
+        bounds: Optional[Tuple[ArrayLike, ArrayLike]] = None,
+        learner: Any = None,
+        criteria: Sequence[CriterionLike] = (),
+        seed: int = 1,
+        parallel: bool = False,
+    ) -> None: ...
+    def ask(self) -> Proposal: ...
+    def cancel(self) -> bool: ...
+    def tell(self, outcomes: ArrayLike, feasible: Optional[ArrayLike] = None) -> EpisodeReport: ...
+    def step(self, plant: PlantFn) -> EpisodeReport: ...
+    def run(
+        self,
+        plant: PlantFn,
+        episodes: int = 1000,
+        callback: Optional[Callable[[EpisodeReport], Optional[bool]]] = None,
+        progress: Optional[bool] = None,
+    ) -> int: ...
+    def predict(self, targets: ArrayLike) -> F64: ...
+    def inside(self, targets: ArrayLike) -> Union[Bools, bool]: ...
+    @property
+    def prototypes(self) -> F64: ...  # (P, M)
+    @property
+    def episode(self) -> int: ...
+    @property
+    def since_growth(self) -> int: ...
+    @property
+    def action_dim(self) -> int: ...
+    @property
+    def outcome_dim(self) -> int: ...
+    @property
+    def rollouts(self) -> int: ...
+    @property
+    def gamma(self) -> float: ...
+    @property
+    def criteria(self) -> List[str]: ...
+    @property
+    def initial_action(self) -> F64: ...
+    @property
+    def initial_outcome(self) -> F64: ...
+    @property
+    def experiment(self) -> Optional[str]: ...
+    @property
+    def learner(self) -> str: ...
+    def save(self, path: Union[str, PathLike[str]]) -> PathLike[str]: ...
+    def state_json(self) -> str: ...
+    @staticmethod
+    def _restore(origin: str, state: str, criteria: List[Any]) -> Babbler: ...
+
+class Skill:
+    def predict(self, targets: ArrayLike) -> F64: ...
+    def inside(self, targets: ArrayLike) -> Union[Bools, bool]: ...
+    @property
+    def prototypes(self) -> F64: ...
+    @property
+    def experiment(self) -> Optional[str]: ...
+    def query(self, target: ArrayLike) -> Dict[str, Any]: ...
+
+class Plant:
+    def __call__(self, actions: ArrayLike) -> F64: ...
+    def rollout(self, actions: ArrayLike) -> Tuple[F64, Bools]: ...
+    @property
+    def action_dim(self) -> int: ...
+    @property
+    def outcome_dim(self) -> int: ...
+    @property
+    def bounds(self) -> Optional[Tuple[F64, F64]]: ...
+
+class TestSet:
+    name: str
+    targets: F64  # (K, M)
+    spacing: float
+    margin: float
+
+class Experiment:
+    def __init__(self, name: str, settings: Optional[Dict[str, Any]] = None) -> None: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def settings(self) -> Dict[str, Any]: ...
+    @property
+    def plant(self) -> Plant: ...
+    @property
+    def initial_action(self) -> F64: ...
+    @property
+    def action_dim(self) -> int: ...
+    @property
+    def outcome_dim(self) -> int: ...
+    @property
+    def test_sets(self) -> List[TestSet]: ...
+    def babbler(self, seed: Optional[int] = None) -> Babbler: ...
+    def evaluate(self, babbler: Babbler) -> Dict[str, Dict[str, float]]: ...
+    def evaluation(self, babbler: Babbler) -> Dict[str, Any]: ...
+
+class Dmp:
+    @staticmethod
+    def fit(
+        demo: ArrayLike,
+        tau: float = 1.0,
+        kappa: float = 0.1,
+        delta: Optional[float] = None,
+        basis: int = 10,
+        width: Optional[float] = None,
+    ) -> Dmp: ...
+    @property
+    def dim(self) -> int: ...
+    @property
+    def demo_len(self) -> int: ...
+    @property
+    def weights(self) -> F64: ...  # (D, G)
+    @property
+    def start(self) -> F64: ...
+    @property
+    def goal(self) -> F64: ...
+    def parameters(self, with_goal: bool = False) -> F64: ...
+    def rollout(self, weights: Optional[ArrayLike] = None, steps: Optional[int] = None, with_goal: bool = False) -> F64: ...
+
+def load(path: Union[str, PathLike[str]]) -> Skill: ...
+def run_experiment(
+    name: str,
+    seed: Optional[int] = None,
+    episodes: Optional[int] = None,
+    out: Optional[str] = None,
+    resume: bool = False,
+    force: bool = False,
+    settings: Optional[Dict[str, Any]] = None,
+) -> Dict[str, Any]: ...
