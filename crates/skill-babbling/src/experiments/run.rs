@@ -138,7 +138,8 @@ pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
     let _lock = claim(out, opts.force && !opts.resume)?;
     let log_path = out.join("episodes.jsonl");
     // Everything a resume rests on is checked before any file is touched.
-    let resumed = if opts.resume {
+    // A run killed before its first checkpoint has nothing to resume from: it starts over.
+    let resumed = if opts.resume && checkpoint_path.exists() {
         let ckpt = read_checkpoint(&checkpoint_path)?;
         unchanged_settings(&ckpt.settings, &config)?;
         if config.episodes < ckpt.state.episode {
