@@ -228,10 +228,12 @@ fn bad_settings_are_rejected_before_anything_runs() {
     std::fs::create_dir_all(&dir).unwrap();
     let out = dir.join("out");
     let cases: &[(&str, &[&str])] = &[
-        ("gamma = 0.0", &["gamma", "0", "> 0"]),
+        ("gamma = 0.0", &["gamma", "0", "[1e-9, 1e9]"]),
+        ("gamma = 1e300", &["gamma", "[1e-9, 1e9]"]),
+        ("sigma_act = 1e300", &["sigma_act", "[0, 1e9]"]),
         ("gamma = -0.5", &["gamma", "-0.5"]),
         ("rollouts = 0", &["rollouts", "[1, 100000]"]),
-        ("sigma_act = -0.1", &["sigma_act", "-0.1", ">= 0"]),
+        ("sigma_act = -0.1", &["sigma_act", "-0.1", "[0, 1e9]"]),
         ("sigma_task = nan", &["sigma_task", "NaN"]),
         ("dof = 0", &["dof", "[2, 1000]"]),
         ("dof = 1", &["`dof` = 1", "[2, 1000]"]),

@@ -173,6 +173,23 @@ pub(crate) mod check {
         }
     }
 
+    /// The largest magnitude a length, a noise level or a rate may have: beyond it, squares in
+    /// the distances of (3)-(4) and (8) lose all precision or overflow.
+    pub const MAX_SCALE: f64 = 1e9;
+    /// The smallest positive length (γ, σ_tsk, an input range) the library accepts.
+    pub const MIN_SCALE: f64 = 1e-9;
+
+    /// `value` must be a length or a rate: finite and in `[MIN_SCALE, MAX_SCALE]`.
+    pub fn scale(name: &str, value: f64) -> Result<f64> {
+        in_range(name, value, MIN_SCALE, MAX_SCALE)
+    }
+
+    /// `value` must be a noise level or a weight that may be 0: finite and in
+    /// `[0, MAX_SCALE]`.
+    pub fn level(name: &str, value: f64) -> Result<f64> {
+        in_range(name, value, 0.0, MAX_SCALE)
+    }
+
     /// `x` in plain notation where that is short, else in scientific notation.
     fn readable(x: f64) -> String {
         if x == 0.0 || (1e-4..1e6).contains(&x.abs()) {

@@ -128,6 +128,9 @@ fn generated_bad_settings_are_rejected_by_name_or_run_finite() {
                 row[0] += 1;
             }
             Ok(config) => {
+                if std::env::var_os("FAULT_LIST").is_some() {
+                    println!("accepted: {kind:?} {}", text.trim().replace('\n', " "));
+                }
                 if BUDGETS.contains(&key.as_str()) || what.ends_with("file") {
                     row[1] += 1;
                     continue;

@@ -61,7 +61,7 @@ impl Check for BabblingParams {
                 format!("an integer in [1, {MAX_ROLLOUTS}]"),
             ));
         }
-        check::positive("sigma_task", self.sigma_task)?;
+        check::scale("sigma_task", self.sigma_task)?;
         Ok(())
     }
 }

@@ -27,13 +27,13 @@ pub enum GaussianNoise {
 impl GaussianNoise {
     /// Isotropic noise with standard deviation `sigma` (≥ 0).
     pub fn isotropic(sigma: f64) -> Result<Self> {
-        check::non_negative("sigma_act", sigma).map(GaussianNoise::Isotropic)
+        check::level("sigma_act", sigma).map(GaussianNoise::Isotropic)
     }
 
     /// Diagonal noise with one standard deviation (≥ 0) per action dimension.
     pub fn diagonal(sigmas: Vec<f64>) -> Result<Self> {
         for (i, s) in sigmas.iter().enumerate() {
-            check::non_negative(&format!("sigma_act[{i}]"), *s)?;
+            check::level(&format!("sigma_act[{i}]"), *s)?;
         }
         Ok(GaussianNoise::Diagonal(sigmas))
     }

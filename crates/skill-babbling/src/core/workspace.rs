@@ -48,7 +48,7 @@ impl Prototypes {
     /// An empty model in `dim`-dimensional task space with sphere radius `gamma` (> 0).
     pub fn new(dim: usize, gamma: f64) -> Result<Self> {
         check::at_least("task dimension", dim, 1)?;
-        check::positive("gamma", gamma)?;
+        check::scale("gamma", gamma)?;
         Ok(Prototypes {
             dim,
             radius: gamma,
@@ -123,7 +123,7 @@ impl WorkspaceModel for Prototypes {
     }
     fn check(&self) -> Result<()> {
         check::at_least("workspace dimension", self.dim, 1)?;
-        check::positive("gamma", self.radius)?;
+        check::scale("gamma", self.radius)?;
         if self.centres.len() != self.dim * self.ages.len() {
             return Err(Error::IncompatibleState(format!(
                 "workspace model has {} centre values for {} prototypes of dimension {}",

@@ -360,11 +360,7 @@ impl Config {
                     ("bin.weight_noise", bin.weight_noise),
                     ("bin.goal_noise", bin.goal_noise),
                 ] {
-                    if !(v.is_finite() && v >= 0.0) {
-                        return Err(invalid(format!(
-                            "invalid setting `{name}` = {v}: must be a finite number >= 0"
-                        )));
-                    }
+                    crate::error::check::level(name, v)?;
                 }
             }
         }
@@ -405,14 +401,6 @@ impl Config {
 impl Check for Config {
     /// Checks resolved settings (see [`Config::resolve`]).
     fn check_ref(&self) -> Result<()> {
-        fn positive(name: &str, v: f64) -> Result<()> {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(invalid(format!(
-                    "invalid setting `{name}` = {v}: must be a finite number > 0"
-                )));
-            }
-            Ok(())
-        }
         fn at_least_one(name: &str, v: u64) -> Result<()> {
             if v < 1 {
                 return Err(invalid(format!(
@@ -441,18 +429,14 @@ impl Check for Config {
         if let Some(p) = self.patience {
             at_least_one("patience", p)?;
         }
-        positive("gamma", self.gamma)?;
-        positive("sigma_task", self.sigma_task.unwrap_or(f64::NAN))?;
+        crate::error::check::scale("gamma", self.gamma)?;
+        crate::error::check::scale("sigma_task", self.sigma_task.unwrap_or(f64::NAN))?;
         // Bin picking has a diagonal noise in `[bin]` and no σ_act.
         let sa = match (self.experiment, self.sigma_act) {
             (ExperimentKind::BinPicking, None) => 0.0,
             (_, s) => s.unwrap_or(f64::NAN),
         };
-        if !(sa.is_finite() && sa >= 0.0) {
-            return Err(invalid(format!(
-                "invalid setting `sigma_act` = {sa}: must be a finite number >= 0"
-            )));
-        }
+        crate::error::check::level("sigma_act", sa)?;
         self.elm.check_ref()?;
         self.llm.check_ref()?;
         Ok(())

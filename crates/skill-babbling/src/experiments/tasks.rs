@@ -65,8 +65,8 @@ impl crate::core::Check for ViaSettings {
     /// Checks the settings of the via-point task, each under its name in the file.
     fn check_ref(&self) -> Result<()> {
         use crate::error::check;
-        check::non_negative("via.jerk_alpha", self.jerk_alpha)?;
-        check::positive("via.region_radius", self.region_radius)?;
+        check::level("via.jerk_alpha", self.jerk_alpha)?;
+        check::scale("via.region_radius", self.region_radius)?;
         if !(10..=10_000).contains(&self.samples) {
             return Err(Error::setting(
                 "via.samples",

@@ -98,8 +98,8 @@ impl Check for ElmParams {
                 format!("an integer in [1, {MAX_HIDDEN}] (P alone takes 8·H² bytes)"),
             ));
         }
-        check::positive("elm.input_range", self.input_range)?;
-        check::non_negative("elm.bias_range", self.bias_range)?;
+        check::scale("elm.input_range", self.input_range)?;
+        check::level("elm.bias_range", self.bias_range)?;
         // Measured on the 10-joint arm: ε = 1e-11 makes P1 = (h hᵀ + ε I)⁻¹ overflow within
         // 300 episodes, 1e-10 still learns (3000 episodes).
         check::in_range("elm.epsilon", self.epsilon, 1e-10, 1e10)?;
