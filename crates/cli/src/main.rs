@@ -217,6 +217,17 @@ fn main() {
     }
 }
 
+/// How a run or a set of trials ended: interrupted (with the command that continues it,
+/// `skill-babbling COMMAND --resume`) or done.
+fn ended(progress: &Progress, command: &str) -> Outcome {
+    if progress.stop_requested() {
+        println!("  stopped by the user; continue with: skill-babbling {command} --resume");
+        Outcome::Interrupted
+    } else {
+        Outcome::Done
+    }
+}
+
 /// How a command ended without an error.
 enum Outcome {
     /// It did all it was asked.
@@ -337,15 +348,10 @@ fn real_main() -> Result<Outcome> {
             let summary = run(config, &opts)?;
             progress.finish();
             output::print_summary(&summary, &out);
-            if progress.stop_requested() {
-                println!(
-                    "  stopped by the user; continue with: skill-babbling run {} --out {} --resume",
-                    settings.kind().name(),
-                    out.display()
-                );
-                return Ok(Outcome::Interrupted);
-            }
-            Ok(Outcome::Done)
+            Ok(ended(
+                &progress,
+                &format!("run {} --out {}", settings.kind().name(), out.display()),
+            ))
         }
         Command::Trials {
             settings,
@@ -379,15 +385,14 @@ fn real_main() -> Result<Outcome> {
             for (dir, aggregate) in &results {
                 output::print_aggregate(aggregate, dir);
             }
-            if progress.stop_requested() {
-                println!(
-                    "  stopped by the user; continue with: skill-babbling trials {} --trials {trials} --out {} --resume",
+            Ok(ended(
+                &progress,
+                &format!(
+                    "trials {} --trials {trials} --out {}",
                     settings.kind().name(),
                     out.display()
-                );
-                return Ok(Outcome::Interrupted);
-            }
-            Ok(Outcome::Done)
+                ),
+            ))
         }
         Command::Scaling {
             dof,
