@@ -135,6 +135,7 @@ pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
             out.display()
         )));
     }
+    check_memory(&config)?;
     let _lock = claim(out, opts.force && !opts.resume)?;
     let log_path = out.join("episodes.jsonl");
     // Everything a resume rests on is checked before any file is touched.
@@ -220,7 +221,14 @@ pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
         patience: c.patience,
         idle_limit: Some(c.idle_limit),
     };
-    let reason = babbler.run(&**experiment.plant(), &stop, &mut observers)?;
+    // A Ctrl-C during a slow setup (the raster of a 1000-joint arm takes a minute) stops the
+    // run before its first episode, checkpointed like any other stop.
+    let interrupted = opts.monitor.as_ref().is_some_and(|m| m.stop_requested());
+    let reason = if interrupted {
+        StopReason::Observer
+    } else {
+        babbler.run(&**experiment.plant(), &stop, &mut observers)?
+    };
     drop(observers);
     log.flush()?;
     checkpoints.save(&babbler)?;
@@ -244,6 +252,52 @@ pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
     };
     write_json(&out.join("summary.json"), &summary)?;
     Ok(summary)
+}
+
+/// Bytes a run of `config` needs at least, before anything is allocated: for the ELM, `P`
+/// (8·H²), its copy in the checkpoint's state and the checkpoint's JSON text (about 20 bytes a
+/// number), and the read-out (8·H·N). The LLM grows with what it explores and is not estimated.
+pub fn memory_estimate(config: &Config) -> u64 {
+    if config.learner != crate::learners::LearnerKind::Elm {
+        return 0;
+    }
+    let h = config.elm.hidden as u64;
+    let n = match config.experiment {
+        ExperimentKind::PlanarArm => config.dof.unwrap_or(10) as u64,
+        ExperimentKind::ArmHeight => 2,
+        ExperimentKind::ViaPoints | ExperimentKind::BinPicking => 100,
+    };
+    (8 + 8 + 20) * h * h + 3 * 8 * h * n
+}
+
+/// The memory the operating system says is available, where it says so (Linux).
+fn available_memory() -> Option<u64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
+}
+
+/// Refuses a run that cannot fit in memory, naming the setting that makes it large.
+fn check_memory(config: &Config) -> Result<()> {
+    let need = memory_estimate(config);
+    let Some(have) = available_memory() else {
+        return Ok(());
+    };
+    if need > have {
+        let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
+        return Err(Error::setting(
+            "elm.hidden",
+            config.elm.hidden,
+            format!(
+                "small enough to fit in memory: the run needs about {:.1} GiB (P alone is 8·H² \
+                 bytes, a checkpoint about 28·H² more), and {:.1} GiB are available",
+                gib(need),
+                gib(have)
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Reads and checks a checkpoint: its format, and a state that fits.
@@ -593,5 +647,23 @@ impl Observer<Babbler> for Interruption {
         } else {
             Control::Continue
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn memory_estimate_counts_p_its_copies_and_the_read_out() {
+        let c = Config::preset(ExperimentKind::PlanarArm);
+        assert_eq!(memory_estimate(&c), 36 * 250 * 250 + 24 * 250 * 10);
+        let mut big = c.clone();
+        big.elm.hidden = 20_000;
+        // About 13.4 GiB: refused on a machine with less available.
+        assert!(memory_estimate(&big) > 13 << 30);
+        let mut llm = c;
+        llm.learner = crate::learners::LearnerKind::Llm;
+        assert_eq!(memory_estimate(&llm), 0);
     }
 }
