@@ -309,8 +309,22 @@ impl Settings {
     }
 }
 
-fn jobs(jobs: Option<usize>) -> usize {
-    jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+/// The options of `trials` and `scaling`: `jobs` defaults to all cores.
+fn trials_options(
+    trials: usize,
+    jobs: Option<usize>,
+    out: &std::path::Path,
+    output: &Output,
+    progress: &Arc<Progress>,
+) -> TrialsOptions {
+    TrialsOptions {
+        trials,
+        jobs: jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
+        out: out.to_path_buf(),
+        resume: output.resume,
+        force: output.force,
+        monitor: Some(progress.clone()),
+    }
 }
 
 fn real_main() -> Result<Outcome> {
@@ -372,14 +386,7 @@ fn real_main() -> Result<Outcome> {
                 total,
                 format!("{trials} trials of {}", settings.kind().name()),
             )?);
-            let opts = TrialsOptions {
-                trials,
-                jobs: jobs(j),
-                out: out.clone(),
-                resume: output.resume,
-                force: output.force,
-                monitor: Some(progress.clone()),
-            };
+            let opts = trials_options(trials, j, &out, &output, &progress);
             let results = trials::run_trials_by_learner(&config, &learners, &opts)?;
             progress.finish();
             for (dir, aggregate) in &results {
@@ -417,14 +424,7 @@ fn real_main() -> Result<Outcome> {
                 .unwrap_or_else(|| PathBuf::from("runs").join("scaling"));
             let total = (trials * dof.len() * learner.len()) as u64 * episodes;
             let progress = Arc::new(Progress::for_trials(total, "scaling study".into())?);
-            let opts = TrialsOptions {
-                trials,
-                jobs: jobs(j),
-                out: out.clone(),
-                resume: output.resume,
-                force: output.force,
-                monitor: Some(progress.clone()),
-            };
+            let opts = trials_options(trials, j, &out, &output, &progress);
             let learners: Vec<LearnerKind> = learner.iter().map(|&l| l.into()).collect();
             let started = std::time::Instant::now();
             let s = scaling::run_scaling(&base, &dof, &learners, &opts)?;

@@ -501,11 +501,7 @@ impl PyBabbler {
         let (t, single) = rows(targets, "targets", None, self.m(), true)?;
         let inner = &self.inner;
         let y = py.detach(|| inner.predict(&t)).map_err(lib_err)?;
-        Ok(if single {
-            array1(py, y.row(0)).into_any()
-        } else {
-            array2(py, &y).into_any()
-        })
+        Ok(rows_out(py, &y, single))
     }
 
     /// For ``targets`` (K, M) (or (M,)), whether each lies inside the explored workspace
@@ -824,11 +820,7 @@ impl PySkill {
         let y = py
             .detach(|| predict_clipped(model, bounds, &t))
             .map_err(lib_err)?;
-        Ok(if single {
-            array1(py, y.row(0)).into_any()
-        } else {
-            array2(py, &y).into_any()
-        })
+        Ok(rows_out(py, &y, single))
     }
 
     /// For ``targets`` (K, M) (or (M,)), whether each lies within γ of a prototype.
@@ -912,4 +904,13 @@ pub fn load(path: PathBuf) -> PyResult<PySkill> {
         bounds: plant.action_bounds().cloned(),
         skill: Some(skill),
     })
+}
+
+/// K rows as a (K, C) array, or the single row as a (C,) array where one target was given.
+fn rows_out<'py>(py: Python<'py>, y: &Rows, single: bool) -> Bound<'py, PyAny> {
+    if single {
+        array1(py, y.row(0)).into_any()
+    } else {
+        array2(py, y).into_any()
+    }
 }

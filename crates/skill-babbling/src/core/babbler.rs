@@ -321,9 +321,20 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
     /// The proposal stays pending until [`SkillBabbler::tell`]; asking again before that
     /// returns the same proposal, and a checkpoint taken in between keeps it.
     pub fn ask(&mut self) -> Proposal {
-        if let Some(p) = &self.pending {
-            return p.clone();
+        self.propose().clone()
+    }
+
+    /// The pending proposal, drawn first if there is none: [`SkillBabbler::ask`] without the
+    /// copy, for the babbler's own loop.
+    fn propose(&mut self) -> &Proposal {
+        if self.pending.is_none() {
+            self.pending = Some(self.draw());
         }
+        self.pending.as_ref().expect("set above")
+    }
+
+    /// Draws a new proposal (lines 4-7), remembering the random stream before it.
+    fn draw(&mut self) -> Proposal {
         let start = Instant::now();
         self.pending_rng = Some(self.rng.clone());
         let (m, n, r) = (self.outcome_dim(), self.action_dim(), self.params.rollouts);
@@ -348,7 +359,7 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
                 b.clip(y);
             }
         }
-        let proposal = Proposal {
+        Proposal {
             episode: self.episode + 1,
             seed_index,
             seed,
@@ -356,9 +367,7 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
             targets,
             actions,
             elapsed: start.elapsed(),
-        };
-        self.pending = Some(proposal.clone());
-        proposal
+        }
     }
 
     /// Withdraws the pending proposal (a plant or a criterion that failed): the babbler returns
@@ -501,9 +510,10 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
 
     /// One whole episode on `plant`: ask, execute all R actions in one batch, tell.
     pub fn step<P: Plant + ?Sized>(&mut self, plant: &P) -> Result<EpisodeReport> {
-        let proposal = self.ask();
+        let parallel = self.params.parallel;
+        let actions = self.propose().actions.as_slice();
         let start = Instant::now();
-        let rollouts = plant.rollout_batch(proposal.actions.as_slice(), self.params.parallel)?;
+        let rollouts = plant.rollout_batch(actions, parallel)?;
         let plant_elapsed = start.elapsed();
         let mut report = self.tell(rollouts)?;
         report.plant_elapsed = Some(plant_elapsed);
