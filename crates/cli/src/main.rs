@@ -209,12 +209,31 @@ const INTERRUPTED: i32 = 130;
 fn main() {
     match real_main() {
         Err(e) => {
-            eprintln!("error: {e:#}");
+            if let Some(skill_babbling::Error::Cancelled { .. }) = e.downcast_ref() {
+                // Stopped before its first episode: no checkpoint, so a resume starts over.
+                eprintln!("{e}; nothing was run yet, so the command starts over when repeated");
+                std::process::exit(INTERRUPTED);
+            }
+            eprintln!("error: {}", message(&e));
             std::process::exit(2);
         }
         Ok(Outcome::Interrupted) => std::process::exit(INTERRUPTED),
         Ok(Outcome::Done) => {}
     }
+}
+
+/// The error and its causes, each cause once: the library's messages already include the
+/// operating system's error that they also carry as their source.
+fn message(e: &anyhow::Error) -> String {
+    let mut msg = e.to_string();
+    for cause in e.chain().skip(1) {
+        let c = cause.to_string();
+        if !msg.contains(&c) {
+            msg.push_str(": ");
+            msg.push_str(&c);
+        }
+    }
+    msg
 }
 
 /// How a run or a set of trials ended: interrupted (with the command that continues it,

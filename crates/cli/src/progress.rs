@@ -126,4 +126,8 @@ impl RunMonitor for Progress {
     fn stop_requested(&self) -> bool {
         self.stop.load(Ordering::Relaxed)
     }
+
+    fn warning(&self, message: &str) {
+        self.bar.suspend(|| eprintln!("warning: {message}"));
+    }
 }

@@ -188,6 +188,233 @@ fn ctrl_c_exits_130_and_resumes_exactly() {
     std::fs::remove_dir_all(&b).unwrap();
 }
 
+/// Waits at most `limit` for `child` to exit; kills it and fails the test if it does not.
+fn wait_at_most(
+    child: &mut std::process::Child,
+    limit: std::time::Duration,
+    what: &str,
+) -> std::process::ExitStatus {
+    let started = std::time::Instant::now();
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            return status;
+        }
+        if started.elapsed() > limit {
+            let _ = child.kill();
+            panic!("{what}: still running after {limit:?}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+/// A Ctrl-C during a slow setup (the reach raster of a 1000-joint arm takes a minute or more)
+/// ends the command within a second or so, with exit code 130 and no checkpoint to trust.
+#[test]
+fn ctrl_c_during_a_slow_setup_exits_at_once() {
+    let dir = tmp("sigint-setup");
+    let mut child = bin()
+        .args(["run", "planar-arm", "--dof", "1000", "--episodes", "10"])
+        .args(["--out", dir.to_str().unwrap()])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // settings.toml is written just before the setup starts.
+    let started = std::time::Instant::now();
+    while !dir.join("settings.toml").exists() {
+        assert!(
+            started.elapsed().as_secs() < 30,
+            "no settings.toml after 30 s"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    let sent = std::time::Instant::now();
+    assert!(
+        Command::new("kill")
+            .args(["-INT", &child.id().to_string()])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let status = wait_at_most(
+        &mut child,
+        std::time::Duration::from_secs(20),
+        "the setup after Ctrl-C",
+    );
+    let took = sent.elapsed();
+    let mut err = String::new();
+    std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+    assert_eq!(status.code(), Some(130), "{status:?}: {err}");
+    assert!(
+        err.contains("stopped by the user during the reach raster"),
+        "{err}"
+    );
+    assert!(!dir.join("checkpoint.json").exists() && !dir.join("summary.json").exists());
+    eprintln!("setup stopped {took:?} after the Ctrl-C");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// SIGKILL at random moments of a run, each followed by `--resume` until it finishes: every
+/// resumed run equals the uninterrupted one (timing aside). `scripts/kill-resume` does the
+/// same at the size (20 kills of 2000-episode runs, bin picking and trials too).
+#[test]
+fn sigkill_at_random_moments_then_resume_equals_an_uninterrupted_run() {
+    let config = tmp("sigkill-config.toml");
+    // Checkpoints every 20 episodes (not every 5 s), so that kills land between many of them.
+    std::fs::write(&config, "checkpoint_every = 20\ncheckpoint_seconds = 0.0\n").unwrap();
+    let args = |out: &Path| -> Vec<String> {
+        [
+            "run",
+            "planar-arm",
+            "--dof",
+            "4",
+            "--episodes",
+            "600",
+            "--config",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([
+            config.to_str().unwrap().into(),
+            "--out".into(),
+            out.to_str().unwrap().into(),
+        ])
+        .collect()
+    };
+    let reference = tmp("sigkill-ref");
+    let r = bin().args(args(&reference)).output().unwrap();
+    assert!(r.status.success(), "{}", stderr(&r));
+    let final_eval = |dir: &Path| -> serde_json::Value {
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
+                .unwrap();
+        s["final_evaluation"].clone()
+    };
+    // Shifted by the clock, so that each test run tries other moments.
+    let shift = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .subsec_nanos() as f64
+        / 1e9;
+    let mut mid_run = 0;
+    for k in 0..4 {
+        // The episode after which the kill comes (the log is flushed every 20 episodes), so
+        // that the moments spread over the run however loaded the machine is.
+        let after = 20 + ((k as f64 + shift) / 4.0 * 540.0) as usize;
+        let at = format!("episode {after}+");
+        let dir = tmp(&format!("sigkill-{k}"));
+        let mut child = bin()
+            .args(args(&dir))
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        let log = dir.join("episodes.jsonl");
+        while child.try_wait().unwrap().is_none()
+            && std::fs::read(&log).map_or(0, |b| b.iter().filter(|&&c| c == b'\n').count()) < after
+        {
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+        let _ = child.kill();
+        let _ = child.wait();
+        if let Ok(text) = std::fs::read_to_string(dir.join("checkpoint.json")) {
+            let c: serde_json::Value = serde_json::from_str(&text).expect("a whole checkpoint");
+            let e = c["state"]["episode"].as_u64().unwrap();
+            mid_run += usize::from(e > 0 && e < 600);
+        }
+        let mut tries = 0;
+        while !dir.join("summary.json").exists() {
+            tries += 1;
+            assert!(
+                tries <= 3,
+                "kill at {at:?}: no finished run after 3 resumes"
+            );
+            let r = run(&[
+                "run",
+                "planar-arm",
+                "--out",
+                dir.to_str().unwrap(),
+                "--resume",
+            ]);
+            assert!(
+                r.status.success(),
+                "resume after a kill at {at:?}: {}",
+                stderr(&r)
+            );
+        }
+        assert_eq!(
+            episodes_without_timing(&dir),
+            episodes_without_timing(&reference),
+            "kill at {at:?}"
+        );
+        assert_eq!(final_eval(&dir), final_eval(&reference), "kill at {at:?}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+    // Most kills land after a checkpoint and before the end (one may come too late).
+    assert!(
+        mid_run >= 3,
+        "only {mid_run} of 4 kills fell between checkpoints"
+    );
+    std::fs::remove_dir_all(&reference).unwrap();
+    std::fs::remove_file(&config).unwrap();
+}
+
+/// A disk that fills up under a run (the checkpoint's write fails with ENOSPC, through a link
+/// to `/dev/full`) stops it with one clear error; the last good checkpoint and no temporary
+/// file remain, and once there is room again `--resume` finishes it as if nothing happened.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_full_disk_stops_the_run_cleanly_and_it_resumes() {
+    let (a, b) = (tmp("full-a"), tmp("full-b"));
+    let (sa, sb) = (a.to_str().unwrap(), b.to_str().unwrap());
+    let small = ["run", "planar-arm", "--dof", "3", "--episodes"];
+    let r = run(&[&small[..], &["200", "--out", sa]].concat());
+    assert!(r.status.success(), "{}", stderr(&r));
+    let before = std::fs::read(a.join("checkpoint.json")).unwrap();
+    std::os::unix::fs::symlink("/dev/full", a.join(".checkpoint.json.tmp")).unwrap();
+    let r = run(&[
+        "run",
+        "planar-arm",
+        "--out",
+        sa,
+        "--resume",
+        "--episodes",
+        "400",
+    ]);
+    assert_rejected(
+        &r,
+        &[
+            "cannot write",
+            ".checkpoint.json.tmp",
+            "No space left on device",
+        ],
+    );
+    assert_eq!(
+        stderr(&r).matches("No space left").count(),
+        1,
+        "{}",
+        stderr(&r)
+    );
+    assert_eq!(std::fs::read(a.join("checkpoint.json")).unwrap(), before);
+    assert!(std::fs::symlink_metadata(a.join(".checkpoint.json.tmp")).is_err());
+    let r = run(&[
+        "run",
+        "planar-arm",
+        "--out",
+        sa,
+        "--resume",
+        "--episodes",
+        "400",
+    ]);
+    assert!(r.status.success(), "{}", stderr(&r));
+    let r = run(&[&small[..], &["400", "--out", sb]].concat());
+    assert!(r.status.success(), "{}", stderr(&r));
+    assert_eq!(episodes_without_timing(&a), episodes_without_timing(&b));
+    std::fs::remove_dir_all(&a).unwrap();
+    std::fs::remove_dir_all(&b).unwrap();
+}
+
 #[test]
 fn resumed_run_equals_an_uninterrupted_one() {
     let (a, b) = (tmp("resume-a"), tmp("resume-b"));

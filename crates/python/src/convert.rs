@@ -3,7 +3,7 @@
 
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArrayDyn};
-use pyo3::exceptions::{PyOSError, PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyKeyboardInterrupt, PyOSError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use skill_babbling::Error;
 use skill_babbling::core::Rows;
@@ -33,7 +33,8 @@ pub fn keep(failure: &Failure, err: PyErr) -> Error {
 }
 
 /// The Python exception for a library error: a kept Python exception as it was raised,
-/// files as `OSError`, everything else (settings, shapes, states) as `ValueError`.
+/// files as `OSError`, a cancelled setup as `KeyboardInterrupt`, everything else (settings,
+/// shapes, states) as `ValueError`.
 pub fn to_py(err: Error, failure: Option<&Failure>) -> PyErr {
     if let Some(f) = failure
         && let Some(e) = f.lock().unwrap_or_else(|e| e.into_inner()).take()
@@ -43,6 +44,7 @@ pub fn to_py(err: Error, failure: Option<&Failure>) -> PyErr {
     match err {
         Error::Io { .. } => PyOSError::new_err(err.to_string()),
         Error::Plant(_) | Error::Observer(_) => PyRuntimeError::new_err(err.to_string()),
+        Error::Cancelled { .. } => PyKeyboardInterrupt::new_err(err.to_string()),
         _ => PyValueError::new_err(err.to_string()),
     }
 }

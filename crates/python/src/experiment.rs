@@ -279,6 +279,17 @@ impl RunMonitor for Interrupt {
         }
         self.stopped.load(Ordering::Relaxed)
     }
+    fn warning(&self, message: &str) {
+        Python::attach(|py| {
+            let category = py.get_type::<pyo3::exceptions::PyResourceWarning>();
+            let text = std::ffi::CString::new(message).unwrap_or_default();
+            // A warning filter that turns it into an error is shown, not raised: a warning
+            // must not stop the run.
+            if let Err(e) = PyErr::warn(py, &category, &text, 1) {
+                e.print(py);
+            }
+        });
+    }
 }
 
 /// Runs one of the paper's experiments as ``skill-babbling run`` does, writing the run

@@ -70,6 +70,12 @@ pub enum Error {
         /// The limit that was reached.
         episodes: u64,
     },
+    /// Work stopped early because the user asked (see [`crate::core::Cancel`]).
+    #[error("stopped by the user during {during}")]
+    Cancelled {
+        /// What was running, e.g. "the reach raster of the 1000-joint arm".
+        during: String,
+    },
     /// A plant that could not execute a batch at all (a lost connection, an exception in a
     /// simulator), as opposed to a failed rollout, which it reports as a non-finite outcome.
     #[error("the plant failed: {0}")]

@@ -7,6 +7,7 @@
 //! model) with [`Observers`].
 
 mod babbler;
+mod cancel;
 mod criteria;
 mod episode;
 mod exploration;
@@ -20,6 +21,7 @@ mod workspace;
 pub use babbler::{
     BabblerState, BabblingParams, MAX_ROLLOUTS, SkillBabbler, SkillBabblerBuilder, predict_clipped,
 };
+pub use cancel::Cancel;
 pub use criteria::{
     Criterion, Direction, Efficiency, EpisodeView, Feasible, InRegion, Softmax, SoftmaxNorm,
 };

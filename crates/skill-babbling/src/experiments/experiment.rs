@@ -5,8 +5,8 @@
 use super::config::{Config, ExperimentKind, HeightStart};
 pub use super::tasks::{bin_task, via_task};
 use crate::core::{
-    BabblingParams, Check, Criterion, Direction, Feasible, GaussianNoise, InverseModel, Plant,
-    Prototypes, Valid,
+    BabblingParams, Cancel, Check, Criterion, Direction, Feasible, GaussianNoise, InverseModel,
+    Plant, Prototypes, Valid,
 };
 use crate::error::Result;
 use crate::evaluation::coverage::WorkspaceCoverage;
@@ -45,6 +45,12 @@ impl std::fmt::Debug for Experiment {
 impl Experiment {
     /// The experiment that `config` describes.
     pub fn new(config: Valid<Config>) -> Result<Experiment> {
+        Experiment::with_cancel(config, &Cancel::never())
+    }
+
+    /// [`Experiment::new`] that stops a slow setup (the reach raster of a long arm) with
+    /// [`Error::Cancelled`](crate::Error::Cancelled) once `cancel` asks.
+    pub fn with_cancel(config: Valid<Config>, cancel: &Cancel) -> Result<Experiment> {
         let c = &*config;
         let mut criteria: Vec<Arc<dyn Criterion>> = Vec::new();
         let mut rollout_metrics = Vec::new();
@@ -55,7 +61,7 @@ impl Experiment {
             match c.experiment {
                 ExperimentKind::PlanarArm => {
                     let arm = PlanarArm::paper(c.dof.unwrap_or(10))?;
-                    let ws = paper_workspace(&arm)?;
+                    let ws = paper_workspace(&arm, cancel)?;
                     workspace_sample = Some(WorkspaceCoverage::from_points(ws.points)?);
                     (Arc::new(arm.clone()), arm.home_posture(), ws.test_sets)
                 }

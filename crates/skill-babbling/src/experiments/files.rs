@@ -133,3 +133,33 @@ pub fn claim(dir: &Path, force: bool) -> Result<FolderLock> {
     }
     Ok(FolderLock { _file: file })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A full disk, for real: the temporary file is a link to `/dev/full`, whose writes fail
+    /// with ENOSPC. The old file stays whole, the error names the file, nothing is left over.
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn a_write_to_a_full_disk_keeps_the_old_file_and_leaves_no_temporary() {
+        let dir = std::env::temp_dir().join(format!("skill-babbling-full-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("checkpoint.json");
+        write_atomic(&path, b"old, whole").unwrap();
+        std::os::unix::fs::symlink("/dev/full", temporary(&path)).unwrap();
+        let e = write_atomic(&path, &vec![b'x'; 1 << 20]).unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains(".checkpoint.json.tmp"), "{msg}");
+        assert!(msg.contains("No space left"), "{msg}");
+        assert_eq!(std::fs::read(&path).unwrap(), b"old, whole");
+        assert!(std::fs::symlink_metadata(temporary(&path)).is_err());
+        let names: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, ["checkpoint.json"]);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -6,8 +6,8 @@ use super::experiment::Experiment;
 use super::files::{claim, create_dir, read_json, write_atomic, write_json};
 use super::skill::Skill;
 use crate::core::{
-    BabblerState, Control, EpisodeReport, Frequency, Observer, Observers, Prototypes, StopReason,
-    StopRule, Valid, WorkspaceModel,
+    BabblerState, Cancel, Control, EpisodeReport, Frequency, Observer, Observers, Prototypes,
+    StopReason, StopRule, Valid, WorkspaceModel,
 };
 use crate::error::{Error, Result};
 use crate::evaluation::metrics::{ErrorStats, error_stats};
@@ -30,6 +30,9 @@ pub trait RunMonitor: Send + Sync {
     fn stop_requested(&self) -> bool {
         false
     }
+    /// Something the user should know that does not stop the run (a run that may outgrow the
+    /// memory).
+    fn warning(&self, _message: &str) {}
 }
 
 /// How to run: where, and whether to continue or overwrite.
@@ -135,7 +138,7 @@ pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
             out.display()
         )));
     }
-    check_memory(&config)?;
+    check_memory(&config, opts.monitor.as_ref())?;
     let _lock = claim(out, opts.force && !opts.resume)?;
     let log_path = out.join("episodes.jsonl");
     // Everything a resume rests on is checked before any file is touched.
@@ -161,7 +164,16 @@ pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
     };
     write_atomic(&out.join("settings.toml"), config.to_toml()?.as_bytes())?;
 
-    let experiment = Experiment::new(config.clone())?;
+    // A Ctrl-C during a slow setup (the raster of a 1000-joint arm takes a minute) ends it at
+    // once; nothing was run, so there is nothing to checkpoint, and a resume starts over.
+    let cancel = match &opts.monitor {
+        Some(m) => {
+            let m = m.clone();
+            Cancel::when(move || m.stop_requested())
+        }
+        None => Cancel::never(),
+    };
+    let experiment = Experiment::with_cancel(config.clone(), &cancel)?;
     let mut babbler = experiment.babbler()?;
     let mut evaluator = experiment.evaluator()?;
     let baseline_evaluation = experiment.evaluate_baseline()?;
@@ -221,8 +233,8 @@ pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
         patience: c.patience,
         idle_limit: Some(c.idle_limit),
     };
-    // A Ctrl-C during a slow setup (the raster of a 1000-joint arm takes a minute) stops the
-    // run before its first episode, checkpointed like any other stop.
+    // A Ctrl-C after the setup but before the first episode stops the run there, checkpointed
+    // like any other stop.
     let interrupted = opts.monitor.as_ref().is_some_and(|m| m.stop_requested());
     let reason = if interrupted {
         StopReason::Observer
@@ -254,20 +266,65 @@ pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
     Ok(summary)
 }
 
-/// Bytes a run of `config` needs at least, before anything is allocated: for the ELM, `P`
-/// (8·H²), its copy in the checkpoint's state and the checkpoint's JSON text (about 20 bytes a
-/// number), and the read-out (8·H·N). The LLM grows with what it explores and is not estimated.
-pub fn memory_estimate(config: &Config) -> u64 {
-    if config.learner != crate::learners::LearnerKind::Elm {
-        return 0;
-    }
-    let h = config.elm.hidden as u64;
-    let n = match config.experiment {
-        ExperimentKind::PlanarArm => config.dof.unwrap_or(10) as u64,
-        ExperimentKind::ArmHeight => 2,
-        ExperimentKind::ViaPoints | ExperimentKind::BinPicking => 100,
+/// The memory a run needs, in bytes, estimated before anything is allocated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MemoryEstimate {
+    /// What it needs from the start: for the ELM, `P` (8·H²), its copy in the checkpoint's
+    /// state and the checkpoint's JSON text (about 20 bytes a number), and the read-out
+    /// (3 · 8·H·N).
+    pub at_start: u64,
+    /// What it may grow to: the LLM adds a centre (8 + 8 + 20 bytes for each of its
+    /// M + N·M + N numbers, as above) for a sample farther than `llm.radius` d from every
+    /// centre, so its centres are d apart: at most one per sample, and at most as many as
+    /// balls of radius d/2 fit into the outcome region grown by d/2, where that region is
+    /// known (a disk of the arm's reach, the height interval, the LWR's reach).
+    pub at_most: u64,
+}
+
+/// The [`MemoryEstimate`] of a run of `config`.
+pub fn memory_estimate(config: &Config) -> MemoryEstimate {
+    use crate::learners::LearnerKind;
+    // Bytes per stored number: the model, the state in a checkpoint, the checkpoint's text.
+    const PER_NUMBER: u64 = 8 + 8 + 20;
+    // Action dimension N, outcome dimension M, and the radius and dimension of a ball that
+    // holds every outcome, where known. The via-point and bin-picking actions are DMP weights
+    // (about 100 numbers); the via-point outcomes, 2 per via point, have no known region.
+    let (n, m, region): (u64, u64, Option<(f64, i32)>) = match config.experiment {
+        ExperimentKind::PlanarArm => (config.dof.unwrap_or(10) as u64, 2, Some((1.0, 2))),
+        ExperimentKind::ArmHeight => (2, 1, Some((1.0, 1))),
+        ExperimentKind::ViaPoints => {
+            let points = config.via.as_ref().and_then(|v| v.count).unwrap_or(3) as u64;
+            (100, 2 * points, None)
+        }
+        // The tool point lies within shoulder-to-flange plus tool of the shoulder (0.9 m).
+        ExperimentKind::BinPicking => (100, 3, Some((1.0, 3))),
     };
-    (8 + 8 + 20) * h * h + 3 * 8 * h * n
+    match config.learner {
+        LearnerKind::Elm => {
+            let h = config.elm.hidden as u64;
+            let need = PER_NUMBER * h * h + 3 * 8 * h * n;
+            MemoryEstimate {
+                at_start: need,
+                at_most: need,
+            }
+        }
+        LearnerKind::Llm => {
+            let per_centre = PER_NUMBER * (m + n * m + n);
+            let samples = config
+                .episodes
+                .saturating_mul(config.rollouts as u64)
+                .saturating_add(1);
+            let packing = region.map_or(f64::INFINITY, |(radius, dim)| {
+                let half = 0.5 * config.llm.radius;
+                ((radius + half) / half).powi(dim)
+            });
+            let centres = (samples as f64).min(packing);
+            MemoryEstimate {
+                at_start: per_centre,
+                at_most: (per_centre as f64 * centres).min(u64::MAX as f64) as u64,
+            }
+        }
+    }
 }
 
 /// The memory the operating system says is available, where it says so (Linux).
@@ -278,14 +335,27 @@ fn available_memory() -> Option<u64> {
     Some(kib * 1024)
 }
 
-/// Refuses a run that cannot fit in memory, naming the setting that makes it large.
-fn check_memory(config: &Config) -> Result<()> {
-    let need = memory_estimate(config);
+/// Refuses a run that cannot fit in memory, naming the setting that makes it large; warns of
+/// one that may outgrow it.
+fn check_memory(config: &Config, monitor: Option<&Arc<dyn RunMonitor>>) -> Result<()> {
+    let estimate = memory_estimate(config);
     let Some(have) = available_memory() else {
         return Ok(());
     };
+    let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
+    if estimate.at_most > have
+        && let Some(m) = monitor
+    {
+        m.warning(&format!(
+            "the LLM may grow to {:.1} GiB, and {:.1} GiB are available: it adds at most a \
+             centre per sample, each at least `llm.radius` = {} from the others",
+            gib(estimate.at_most),
+            gib(have),
+            config.llm.radius
+        ));
+    }
+    let need = estimate.at_start;
     if need > have {
-        let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
         return Err(Error::setting(
             "elm.hidden",
             config.elm.hidden,
@@ -456,10 +526,6 @@ struct EpisodeLine<'a> {
     evaluation: Option<&'a Evaluation>,
 }
 
-fn observer_error(e: Error) -> Error {
-    Error::Observer(Box::new(e))
-}
-
 /// Appends one line per episode to `episodes.jsonl`, with the evaluation made at that episode,
 /// and records the time per episode.
 pub struct EpisodeLog {
@@ -523,8 +589,7 @@ impl Observer<Babbler> for EpisodeLog {
                 weight_mean: None,
                 elapsed_us: None,
                 evaluation: Some(&ev),
-            })
-            .map_err(observer_error)?;
+            })?;
         }
         Ok(())
     }
@@ -550,16 +615,15 @@ impl Observer<Babbler> for EpisodeLog {
             weight_mean: Some(report.weights.iter().sum::<f64>() / r),
             elapsed_us: Some(us),
             evaluation: ev.as_ref(),
-        })
-        .map_err(observer_error)?;
+        })?;
         if report.episode.is_multiple_of(self.flush_every) {
-            self.flush().map_err(observer_error)?;
+            self.flush()?;
         }
         Ok(Control::Continue)
     }
 
     fn finish(&mut self, _babbler: &Babbler, _reason: StopReason) -> Result<()> {
-        self.flush().map_err(observer_error)
+        self.flush()
     }
 }
 
@@ -590,7 +654,7 @@ impl Checkpointer {
 impl Observer<Babbler> for Checkpointer {
     fn episode(&mut self, babbler: &Babbler, _report: &EpisodeReport) -> Result<Control> {
         if self.last.is_none_or(|t| t.elapsed() >= self.min_interval) {
-            self.save(babbler).map_err(observer_error)?;
+            self.save(babbler)?;
             self.last = Some(std::time::Instant::now());
         }
         Ok(Control::Continue)
@@ -615,9 +679,9 @@ impl Observer<Babbler> for Snapshots {
                 model: babbler.model().clone(),
                 workspace: babbler.workspace().clone(),
             };
-            create_dir(&self.dir).map_err(observer_error)?;
+            create_dir(&self.dir)?;
             let path = self.dir.join(format!("episode-{:05}.json", report.episode));
-            write_json(&path, &snap).map_err(observer_error)?;
+            write_json(&path, &snap)?;
         }
         Ok(Control::Continue)
     }
@@ -657,13 +721,31 @@ mod tests {
     #[test]
     fn memory_estimate_counts_p_its_copies_and_the_read_out() {
         let c = Config::preset(ExperimentKind::PlanarArm);
-        assert_eq!(memory_estimate(&c), 36 * 250 * 250 + 24 * 250 * 10);
+        let elm = 36 * 250 * 250 + 24 * 250 * 10;
+        assert_eq!(
+            memory_estimate(&c),
+            MemoryEstimate {
+                at_start: elm,
+                at_most: elm
+            }
+        );
         let mut big = c.clone();
         big.elm.hidden = 20_000;
         // About 13.4 GiB: refused on a machine with less available.
-        assert!(memory_estimate(&big) > 13 << 30);
+        assert!(memory_estimate(&big).at_start > 13 << 30);
         let mut llm = c;
         llm.learner = crate::learners::LearnerKind::Llm;
-        assert_eq!(memory_estimate(&llm), 0);
+        llm.llm.radius = 0.1;
+        // 10 joints, 2-D outcomes: 32 numbers a centre; at most (1.05 / 0.05)² = 441 centres.
+        let per_centre = 36 * (2 + 20 + 10);
+        let e = memory_estimate(&llm);
+        assert_eq!(e.at_start, per_centre);
+        assert_eq!(e.at_most, (per_centre as f64 * 441.0) as u64);
+        // A tiny radius: one centre per sample, 20 million samples of a 1000-joint arm.
+        llm.llm.radius = 1e-6;
+        llm.dof = Some(1000);
+        llm.episodes = 2_000_000;
+        let e = memory_estimate(&llm);
+        assert_eq!(e.at_most, 36 * (2 + 2000 + 1000) * 20_000_001);
     }
 }

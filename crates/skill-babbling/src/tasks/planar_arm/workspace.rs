@@ -7,6 +7,7 @@
 //! that exactly the requested number of points remain.
 
 use super::PlanarArm;
+use crate::core::Cancel;
 use crate::error::{Error, Result, check};
 use crate::evaluation::TestSet;
 use rand::{Rng, SeedableRng};
@@ -32,12 +33,12 @@ use std::f64::consts::PI;
 pub fn reaching_targets(arm: &PlanarArm, margin: f64, count: usize) -> Result<TestSet> {
     check::non_negative("test target margin", margin)?;
     check::at_least("test target count", count, 1)?;
-    ReachRaster::new(arm).grid_targets(margin, count)
+    ReachRaster::new(arm, &Cancel::never())?.grid_targets(margin, count)
 }
 
 /// The two 76-target sets of the paper's planar-arm figures: margin 5 cm (primary) and 10 cm.
 pub fn paper_test_sets(arm: &PlanarArm) -> Result<Vec<TestSet>> {
-    let raster = ReachRaster::new(arm);
+    let raster = ReachRaster::new(arm, &Cancel::never())?;
     Ok(vec![
         raster.grid_targets(0.05, 76)?,
         raster.grid_targets(0.10, 76)?,
@@ -56,9 +57,11 @@ pub struct ArmWorkspace {
     pub points: Vec<[f64; 2]>,
 }
 
-/// The test sets and the workspace sample of `arm`, from one raster.
-pub fn paper_workspace(arm: &PlanarArm) -> Result<ArmWorkspace> {
-    let raster = ReachRaster::new(arm);
+/// The test sets and the workspace sample of `arm`, from one raster. The raster of a long arm
+/// takes a while (about a minute for 1000 joints), so it stops early with
+/// [`Error::Cancelled`](crate::Error::Cancelled) once `cancel` asks.
+pub fn paper_workspace(arm: &PlanarArm, cancel: &Cancel) -> Result<ArmWorkspace> {
+    let raster = ReachRaster::new(arm, cancel)?;
     let test_sets = vec![
         raster.grid_targets(0.05, 76)?,
         raster.grid_targets(0.10, 76)?,
@@ -129,8 +132,9 @@ struct ReachRaster {
 }
 
 impl ReachRaster {
-    fn new(arm: &PlanarArm) -> Self {
-        ReachRaster::with_samples(arm, SAMPLES_BASE + SAMPLES_PER_JOINT * (arm.dof() - 1))
+    fn new(arm: &PlanarArm, cancel: &Cancel) -> Result<Self> {
+        let samples = SAMPLES_BASE + SAMPLES_PER_JOINT * (arm.dof() - 1);
+        ReachRaster::with_samples(arm, samples, cancel)
     }
 
     /// Rasters the reachable set from `samples` postures.
@@ -140,10 +144,10 @@ impl ReachRaster {
     /// 1's range. The tips are binned in polar coordinates, each ring is dilated by that range
     /// (exact, and it closes the gaps between samples along the arcs), and the Cartesian raster
     /// reads the rings. Only the radial direction then needs dense samples.
-    fn with_samples(arm: &PlanarArm, samples: usize) -> Self {
-        let reach = arm.reach();
-        let cell = reach / CELLS_PER_REACH;
-        ReachRaster::from_polar(arm, PolarMarks::sample(arm, cell, samples))
+    fn with_samples(arm: &PlanarArm, samples: usize, cancel: &Cancel) -> Result<Self> {
+        let cell = arm.reach() / CELLS_PER_REACH;
+        let polar = PolarMarks::sample(arm, cell, samples, cancel)?;
+        Ok(ReachRaster::from_polar(arm, polar))
     }
 
     fn from_polar(arm: &PlanarArm, polar: PolarMarks) -> Self {
@@ -430,7 +434,9 @@ struct PolarMarks {
 impl PolarMarks {
     /// Bins the tips of `samples` postures of joints 2..N (see [`draw_posture`]) drawn from
     /// the fixed-seed generator.
-    fn sample(arm: &PlanarArm, dr: f64, samples: usize) -> Self {
+    /// Polls `cancel` every few thousand samples: the samples grow with the joints, and their
+    /// cost with the joints too, so a 1000-joint arm takes about a minute.
+    fn sample(arm: &PlanarArm, dr: f64, samples: usize, cancel: &Cancel) -> Result<Self> {
         let reach = arm.reach();
         let nr = (reach / dr).round() as usize + 2;
         // Arc of a bin at full reach ≤ one ring width.
@@ -447,13 +453,13 @@ impl PolarMarks {
         let shape = lengths.len() - 1;
         if shape == 0 {
             mark(lengths[0], 0.0);
-            return PolarMarks {
+            return Ok(PolarMarks {
                 dr,
                 dphi,
                 nr,
                 nphi,
                 marks,
-            };
+            });
         }
         let levels = 1usize << LEVEL_BITS;
         // One (cos, sin) table per distinct joint range (the paper arms share one).
@@ -485,6 +491,9 @@ impl PolarMarks {
         let mut rng = ChaCha8Rng::seed_from_u64(SAMPLE_SEED);
         let mut level = vec![0usize; shape];
         for s in 0..samples {
+            if s % 4096 == 0 {
+                cancel.check("the reach raster of the arm (its test targets)")?;
+            }
             draw_posture(&mut rng, s, &mut level);
             let (mut c, mut sn) = (1.0, 0.0);
             let (mut x, mut y) = (lengths[0], 0.0);
@@ -496,13 +505,13 @@ impl PolarMarks {
             }
             mark(x, y);
         }
-        PolarMarks {
+        Ok(PolarMarks {
             dr,
             dphi,
             nr,
             nphi,
             marks,
-        }
+        })
     }
 
     /// The marks of every ring dilated by rotations in `[lo, hi]` (joint 1's range): bin `j`
@@ -877,7 +886,7 @@ mod tests {
     #[test]
     fn raster_matches_known_boundaries() {
         let arm = PlanarArm::paper(10).unwrap();
-        let raster = ReachRaster::new(&arm);
+        let raster = ReachRaster::new(&arm, &Cancel::never()).unwrap();
         let cell = raster.cell;
         // Straight ahead, the nearest boundary is the unit circle of the stretched arm.
         for r in [0.85, 0.9, 0.95, 0.99] {
@@ -891,7 +900,7 @@ mod tests {
         );
 
         // Two equal links with full ranges reach the whole unit disk.
-        let disk = ReachRaster::new(ArmHeight::new().arm());
+        let disk = ReachRaster::new(ArmHeight::new().arm(), &Cancel::never()).unwrap();
         for p in [[0.0, 0.0], [0.5, 0.3], [-0.7, -0.2], [0.0, 0.97]] {
             let want = 1.0 - norm(&p);
             let d = disk.depth_at(p[0], p[1]);
@@ -902,7 +911,7 @@ mod tests {
         }
         // The 2-joint paper arm has a true hole in front of its base (it needs joint 1 beyond
         // ±0.3π to put the tip at (0.2, 0)): the gap filling must leave it.
-        let two = ReachRaster::new(&PlanarArm::paper(2).unwrap());
+        let two = ReachRaster::new(&PlanarArm::paper(2).unwrap(), &Cancel::never()).unwrap();
         assert!(two.depth_at(0.2, 0.0) <= 0.0);
         assert!(two.depth_at(0.9, 0.0) > 0.09);
     }
@@ -911,7 +920,7 @@ mod tests {
     fn more_samples_move_the_targets_by_less_than_a_millimetre() {
         let arm = PlanarArm::paper(10).unwrap();
         let samples = SAMPLES_BASE + SAMPLES_PER_JOINT * 9;
-        let fine = ReachRaster::with_samples(&arm, 4 * samples);
+        let fine = ReachRaster::with_samples(&arm, 4 * samples, &Cancel::never()).unwrap();
         for set in ten_joint_sets() {
             let other = fine.grid_targets(set.margin, 76).unwrap();
             assert_eq!(other.targets.len(), 76);
