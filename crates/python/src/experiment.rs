@@ -17,7 +17,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 /// The paper's settings for `name` with `settings` (a dict, as the CLI's settings.toml)
 /// merged over them.
-fn config_of(name: &str, settings: Option<&Bound<'_, PyAny>>) -> PyResult<Config> {
+pub fn config_of(name: &str, settings: Option<&Bound<'_, PyAny>>) -> PyResult<Config> {
     let kind: ExperimentKind = name.parse().map_err(lib_err)?;
     let Some(s) = settings else {
         return Ok(Config::preset(kind));
@@ -264,8 +264,10 @@ impl PyTestSet {
 }
 
 /// Stops a run on Ctrl-C: asks Python for pending signals between episodes.
-struct Interrupt {
-    stopped: AtomicBool,
+#[derive(Default)]
+pub struct Interrupt {
+    /// Whether a Ctrl-C came.
+    pub stopped: AtomicBool,
 }
 
 impl RunMonitor for Interrupt {
@@ -319,9 +321,7 @@ pub fn run_experiment<'py>(
     }
     let config = config.resolve().map_err(lib_err)?;
     let out = out.unwrap_or_else(|| PathBuf::from(format!("runs/{}-seed{}", name, config.seed)));
-    let monitor = Arc::new(Interrupt {
-        stopped: AtomicBool::new(false),
-    });
+    let monitor = Arc::new(Interrupt::default());
     let opts = RunOptions {
         out,
         resume,

@@ -5,6 +5,7 @@ mod babbler;
 mod callables;
 mod convert;
 mod experiment;
+mod study;
 
 use pyo3::prelude::*;
 
@@ -24,6 +25,19 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<experiment::PyDmp>()?;
     m.add_function(wrap_pyfunction!(babbler::load, m)?)?;
     m.add_function(wrap_pyfunction!(experiment::run_experiment, m)?)?;
+    m.add_class::<study::PyFolderLock>()?;
+    for f in [
+        wrap_pyfunction!(study::plan_trials, m)?,
+        wrap_pyfunction!(study::plan_scaling, m)?,
+        wrap_pyfunction!(study::run_planned, m)?,
+        wrap_pyfunction!(study::prepare_trials, m)?,
+        wrap_pyfunction!(study::claim_folder, m)?,
+        wrap_pyfunction!(study::store_run, m)?,
+        wrap_pyfunction!(study::finish_trials, m)?,
+        wrap_pyfunction!(study::finish_scaling, m)?,
+    ] {
+        m.add_function(f)?;
+    }
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

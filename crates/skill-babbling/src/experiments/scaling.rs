@@ -4,7 +4,7 @@
 
 use super::config::Config;
 use super::files::{write_atomic, write_json};
-use super::trials::{self, Spread, TrialsOptions};
+use super::trials::{self, PlannedRun, Spread, TrialsOptions, TrialsPlan};
 use crate::error::{Error, Result};
 use crate::learners::LearnerKind;
 use serde::{Deserialize, Serialize};
@@ -113,6 +113,121 @@ pub struct Scaling {
     pub learners: Vec<LearnerScaling>,
 }
 
+/// The scaling study as a plan: the trials of every learner and number of joints, each a
+/// [`TrialsPlan`] in `out/<learner>/dof<N>`, and what to write once they are done.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ScalingPlan {
+    /// The study's folder.
+    pub out: PathBuf,
+    /// Episode budget of each trial.
+    pub episodes: u64,
+    /// Trials per point.
+    pub trials: usize,
+    /// One group of trials per learner and number of joints, learner by learner.
+    pub groups: Vec<ScalingGroup>,
+}
+
+/// The trials of one learner at one number of joints.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ScalingGroup {
+    /// The learner.
+    pub learner: LearnerKind,
+    /// The number of joints.
+    pub dof: usize,
+    /// Its trials.
+    pub trials: TrialsPlan,
+}
+
+impl ScalingPlan {
+    /// Plans the study. `base` holds the settings as the user gave them (not resolved), so
+    /// that σ_act follows each number of joints unless the user set it.
+    pub fn new(
+        base: &Config,
+        dofs: &[usize],
+        learners: &[LearnerKind],
+        trials: usize,
+        out: &Path,
+    ) -> Result<ScalingPlan> {
+        if dofs.is_empty() || learners.is_empty() {
+            return Err(Error::Config(
+                "the scaling study needs at least one --dof and one --learner".into(),
+            ));
+        }
+        let mut groups = Vec::new();
+        for &learner in learners {
+            for &dof in dofs {
+                let config = Config {
+                    learner,
+                    dof: Some(dof),
+                    ..base.clone()
+                }
+                .resolve()?;
+                let dir = out.join(learner.name()).join(format!("dof{dof}"));
+                groups.push(ScalingGroup {
+                    learner,
+                    dof,
+                    trials: TrialsPlan::new(&config, trials, &dir)?,
+                });
+            }
+        }
+        Ok(ScalingPlan {
+            out: out.to_path_buf(),
+            episodes: base.episodes,
+            trials,
+            groups,
+        })
+    }
+
+    /// Every run of the study, group by group.
+    pub fn runs(&self) -> impl Iterator<Item = &PlannedRun> {
+        self.groups.iter().flat_map(|g| g.trials.runs.iter())
+    }
+
+    /// The thresholds and fits of the finished trials, written to `scaling.json` and `.csv`
+    /// (with each group's `aggregate.json`).
+    pub fn finish(&self) -> Result<Scaling> {
+        let mut out: Vec<LearnerScaling> = Vec::new();
+        for g in &self.groups {
+            g.trials.finish()?;
+            let row = thresholds(&g.trials.out, g.dof, self.trials)?;
+            match out.last_mut() {
+                Some(l) if l.learner == g.learner.name() => l.dofs.push(row),
+                _ => out.push(LearnerScaling {
+                    learner: g.learner.name().into(),
+                    error_fit: None,
+                    coverage_fit: None,
+                    dofs: vec![row],
+                }),
+            }
+        }
+        for l in &mut out {
+            let fit = |f: &dyn Fn(&DofResult) -> Option<f64>| {
+                let pts: Vec<(f64, f64)> = l
+                    .dofs
+                    .iter()
+                    .filter_map(|r| f(r).map(|y| (r.dof as f64, y)))
+                    .collect();
+                linear_fit(&pts)
+            };
+            l.error_fit = fit(&|r| r.error_below.episodes.map(|s| s.median));
+            l.coverage_fit = fit(&|r| r.coverage_above.episodes.map(|s| s.median));
+        }
+        let scaling = Scaling {
+            error_threshold: ERROR_THRESHOLD,
+            coverage_threshold: COVERAGE_THRESHOLD,
+            episodes: self.episodes,
+            trials: self.trials,
+            learners: out,
+        };
+        write_json(&self.out.join("scaling.json"), &scaling)?;
+        write_atomic(
+            &self.out.join("scaling.csv"),
+            scaling_csv(&scaling).as_bytes(),
+        )?;
+        Ok(scaling)
+    }
+}
+
 /// Runs the study: trials of the planar arm for every learner and number of joints.
 ///
 /// `base` holds the settings as the user gave them (not resolved), so that σ_act follows each
@@ -123,64 +238,17 @@ pub fn run_scaling(
     learners: &[LearnerKind],
     opts: &TrialsOptions,
 ) -> Result<Scaling> {
-    if dofs.is_empty() || learners.is_empty() {
-        return Err(Error::Config(
-            "the scaling study needs at least one --dof and one --learner".into(),
-        ));
-    }
+    let plan = ScalingPlan::new(base, dofs, learners, opts.trials, &opts.out)?;
     let _lock = super::files::claim(&opts.out, opts.force && !opts.resume)?;
-    let mut out = Vec::new();
-    for &learner in learners {
-        let mut rows = Vec::new();
-        for &dof in dofs {
-            let dir = opts.out.join(learner.name()).join(format!("dof{dof}"));
-            let config = Config {
-                learner,
-                dof: Some(dof),
-                ..base.clone()
-            }
-            .resolve()?;
-            trials::run_trials(
-                &config,
-                &TrialsOptions {
-                    out: dir.clone(),
-                    ..opts.clone()
-                },
-            )?;
-            if opts.monitor.as_ref().is_some_and(|m| m.stop_requested()) {
-                return Err(Error::Config(
-                    "stopped by the user; continue with --resume".into(),
-                ));
-            }
-            rows.push(thresholds(&dir, dof, opts.trials)?);
+    for g in &plan.groups {
+        trials::run_planned(&g.trials, opts)?;
+        if opts.monitor.as_ref().is_some_and(|m| m.stop_requested()) {
+            return Err(Error::Config(
+                "stopped by the user; continue with --resume".into(),
+            ));
         }
-        let fit = |f: &dyn Fn(&DofResult) -> Option<f64>| {
-            let pts: Vec<(f64, f64)> = rows
-                .iter()
-                .filter_map(|r| f(r).map(|y| (r.dof as f64, y)))
-                .collect();
-            linear_fit(&pts)
-        };
-        out.push(LearnerScaling {
-            learner: learner.name().into(),
-            error_fit: fit(&|r| r.error_below.episodes.map(|s| s.median)),
-            coverage_fit: fit(&|r| r.coverage_above.episodes.map(|s| s.median)),
-            dofs: rows,
-        });
     }
-    let scaling = Scaling {
-        error_threshold: ERROR_THRESHOLD,
-        coverage_threshold: COVERAGE_THRESHOLD,
-        episodes: base.episodes,
-        trials: opts.trials,
-        learners: out,
-    };
-    write_json(&opts.out.join("scaling.json"), &scaling)?;
-    write_atomic(
-        &opts.out.join("scaling.csv"),
-        scaling_csv(&scaling).as_bytes(),
-    )?;
-    Ok(scaling)
+    plan.finish()
 }
 
 /// The thresholds of the trials in `dir` (folders `trial-01` …).

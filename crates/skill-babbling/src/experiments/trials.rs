@@ -2,7 +2,7 @@
 //! statistics (median and quartiles over trials) per evaluation point.
 
 use super::config::{Config, ExperimentKind};
-use super::files::{claim, read_json, write_atomic, write_json};
+use super::files::{FolderLock, claim, read_json, write_atomic, write_json};
 use super::run::{self, RunMonitor, RunOptions};
 use crate::core::Valid;
 use crate::error::{Error, Result};
@@ -101,15 +101,132 @@ pub struct TrialsOptions {
     pub monitor: Option<Arc<dyn RunMonitor>>,
 }
 
+/// One run of a study (a trial): its folder and its resolved settings, as `settings.toml`
+/// text. A study is a plan of such runs, so that anything that can run one can run them all:
+/// rayon threads here, Ray tasks on a cluster from Python. Serializable, to travel to a worker.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PlannedRun {
+    /// The run's folder (`…/trial-01`).
+    pub dir: PathBuf,
+    /// The run's seed.
+    pub seed: u64,
+    /// Its resolved settings, as the run writes them to `settings.toml`.
+    pub settings: String,
+}
+
+impl PlannedRun {
+    /// The run's checked settings.
+    pub fn config(&self) -> Result<Valid<Config>> {
+        config_of_settings(Path::new("settings.toml"), &self.settings, None)
+    }
+
+    /// Runs it into `out` (normally [`PlannedRun::dir`]; a worker without the study's folder
+    /// may run it elsewhere and send the files back), continuing a checkpoint there if
+    /// `resume`.
+    pub fn run(
+        &self,
+        out: &Path,
+        resume: bool,
+        force: bool,
+        monitor: Option<Arc<dyn RunMonitor>>,
+    ) -> Result<run::Summary> {
+        let opts = RunOptions {
+            out: out.to_path_buf(),
+            resume: resume && out.join("checkpoint.json").exists(),
+            force,
+            monitor,
+        };
+        run::run(self.config()?, &opts)
+            .map_err(|e| Error::Config(format!("trial in {}: {e}", self.dir.display())))
+    }
+}
+
+/// The trials of one setting: `trial-01` … in `out`, with `aggregate.json` beside them.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrialsPlan {
+    /// The study's folder.
+    pub out: PathBuf,
+    /// The learner's name (e.g. "elm").
+    pub learner: String,
+    /// The shared settings (the first trial's seed), as `settings.toml` text.
+    pub settings: String,
+    /// One run per trial, seeds `base.seed`, `base.seed + 1`, ….
+    pub runs: Vec<PlannedRun>,
+}
+
+impl TrialsPlan {
+    /// Plans `trials` trials of `base` in `out`, checking their number and seeds.
+    pub fn new(base: &Valid<Config>, trials: usize, out: &Path) -> Result<TrialsPlan> {
+        if !(1..=MAX_TRIALS).contains(&trials) {
+            return Err(Error::setting(
+                "trials",
+                trials,
+                format!("an integer in [1, {MAX_TRIALS}]"),
+            ));
+        }
+        let mut runs = Vec::new();
+        for i in 0..trials {
+            let seed = trial_seed(base.seed, i).ok_or_else(|| {
+                Error::setting(
+                    "seed",
+                    base.seed,
+                    format!(
+                        "at most {} for {trials} trials",
+                        u64::MAX - (trials as u64 - 1)
+                    ),
+                )
+            })?;
+            let config = Config {
+                seed,
+                ..(**base).clone()
+            }
+            .resolve()?;
+            runs.push(PlannedRun {
+                dir: out.join(format!("trial-{:02}", i + 1)),
+                seed,
+                settings: config.to_toml()?,
+            });
+        }
+        Ok(TrialsPlan {
+            out: out.to_path_buf(),
+            learner: base.learner.name().into(),
+            settings: base.to_toml()?,
+            runs,
+        })
+    }
+
+    /// Claims the study's folder (the lock is held while the returned guard lives) and writes
+    /// its shared settings: what must happen before any trial runs.
+    pub fn prepare(&self, force: bool) -> Result<FolderLock> {
+        let lock = claim(&self.out, force)?;
+        write_atomic(&self.out.join("settings.toml"), self.settings.as_bytes())?;
+        Ok(lock)
+    }
+
+    /// The statistics of the finished trials, written to `aggregate.json` and `.csv`.
+    pub fn finish(&self) -> Result<Aggregate> {
+        let dirs: Vec<PathBuf> = self.runs.iter().map(|r| r.dir.clone()).collect();
+        let seeds = self.runs.iter().map(|r| r.seed).collect();
+        let aggregate = aggregate(&dirs, seeds, self.learner.clone())?;
+        write_json(&self.out.join("aggregate.json"), &aggregate)?;
+        write_atomic(
+            &self.out.join("aggregate.csv"),
+            aggregate_csv(&aggregate).as_bytes(),
+        )?;
+        Ok(aggregate)
+    }
+}
+
 /// Runs the trials of `base` (each with its own seed, in parallel) and writes their statistics.
 pub fn run_trials(base: &Valid<Config>, opts: &TrialsOptions) -> Result<Aggregate> {
-    if !(1..=MAX_TRIALS).contains(&opts.trials) {
-        return Err(Error::setting(
-            "trials",
-            opts.trials,
-            format!("an integer in [1, {MAX_TRIALS}]"),
-        ));
-    }
+    let plan = TrialsPlan::new(base, opts.trials, &opts.out)?;
+    run_planned(&plan, opts)?;
+    plan.finish()
+}
+
+/// Runs the trials of `plan` on `opts.jobs` threads (its folder claimed meanwhile), without
+/// their statistics ([`TrialsPlan::finish`]).
+pub fn run_planned(plan: &TrialsPlan, opts: &TrialsOptions) -> Result<()> {
     if !(1..=MAX_THREADS).contains(&opts.jobs) {
         return Err(Error::setting(
             "jobs",
@@ -117,64 +234,18 @@ pub fn run_trials(base: &Valid<Config>, opts: &TrialsOptions) -> Result<Aggregat
             format!("an integer in [1, {MAX_THREADS}]"),
         ));
     }
-    let mut configs: Vec<(PathBuf, Valid<Config>)> = Vec::new();
-    for i in 0..opts.trials {
-        let dir = opts.out.join(format!("trial-{:02}", i + 1));
-        let seed = trial_seed(base.seed, i).ok_or_else(|| {
-            Error::setting(
-                "seed",
-                base.seed,
-                format!(
-                    "at most {} for {} trials",
-                    u64::MAX - (opts.trials as u64 - 1),
-                    opts.trials
-                ),
-            )
-        })?;
-        let config = Config {
-            seed,
-            ..(**base).clone()
-        }
-        .resolve()?;
-        configs.push((dir, config));
-    }
-    let _lock = claim(&opts.out, opts.force && !opts.resume)?;
-    write_atomic(&opts.out.join("settings.toml"), base.to_toml()?.as_bytes())?;
+    let _lock = plan.prepare(opts.force && !opts.resume)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.jobs)
         .build()
         .map_err(|e| Error::Config(format!("cannot start {} worker threads: {e}", opts.jobs)))?;
-    let results: Vec<Result<()>> = pool.install(|| {
-        configs
+    let results: Vec<Result<run::Summary>> = pool.install(|| {
+        plan.runs
             .par_iter()
-            .map(|(dir, config)| {
-                let run_opts = RunOptions {
-                    out: dir.clone(),
-                    resume: opts.resume && dir.join("checkpoint.json").exists(),
-                    force: opts.force,
-                    monitor: opts.monitor.clone(),
-                };
-                run::run(config.clone(), &run_opts)
-                    .map(|_| ())
-                    .map_err(|e| Error::Config(format!("trial in {}: {e}", dir.display())))
-            })
+            .map(|r| r.run(&r.dir, opts.resume, opts.force, opts.monitor.clone()))
             .collect()
     });
-    for r in results {
-        r?;
-    }
-    let dirs: Vec<PathBuf> = configs.iter().map(|(d, _)| d.clone()).collect();
-    let aggregate = aggregate(
-        &dirs,
-        configs.iter().map(|(_, c)| c.seed).collect(),
-        base.learner.name().into(),
-    )?;
-    write_json(&opts.out.join("aggregate.json"), &aggregate)?;
-    write_atomic(
-        &opts.out.join("aggregate.csv"),
-        aggregate_csv(&aggregate).as_bytes(),
-    )?;
-    Ok(aggregate)
+    results.into_iter().try_for_each(|r| r.map(|_| ()))
 }
 
 /// Trials of `base` for each of `learners`: in `opts.out` itself for one learner, in a
@@ -251,9 +322,14 @@ pub fn resume_settings(dir: &Path, episodes: Option<u64>) -> Result<Valid<Config
     let path = dir.join("settings.toml");
     let text = std::fs::read_to_string(&path)
         .map_err(|e| Error::io("cannot resume: cannot read", &path, e))?;
-    let kind = kind_of_settings(&path, &text)?;
-    let mut c =
-        Config::from_toml(kind, &text).map_err(|e| Error::file(&path, "settings file", e))?;
+    config_of_settings(&path, &text, episodes)
+}
+
+/// The checked settings of a `settings.toml` text (read from `path`), with the episode budget
+/// set to `episodes` if given.
+fn config_of_settings(path: &Path, text: &str, episodes: Option<u64>) -> Result<Valid<Config>> {
+    let kind = kind_of_settings(path, text)?;
+    let mut c = Config::from_toml(kind, text).map_err(|e| Error::file(path, "settings file", e))?;
     if let Some(e) = episodes {
         c.episodes = e;
     }
