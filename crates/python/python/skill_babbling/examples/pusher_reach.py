@@ -22,15 +22,19 @@ import skill_babbling as sb
 from skill_babbling.examples import RunFolder, run_babbling
 from skill_babbling.mujoco import PusherReach, reach_demonstration, reach_test_set
 
-# Chosen on seed 1-3 runs (see the module's tests and the README of issue 12): γ = 4 cm
-# spheres, R = 10, σ_act = 0.1 rad, the ELM with its defaults.
-DEFAULTS = dict(episodes=3000, seed=1, rollouts=10, gamma=0.04, sigma_act=0.1,
-                learner="elm", hidden=None, spacing=0.05, backend="rollout")
+# Chosen on 1000-episode runs of seed 1 (median / mean test error at episode 1000): the
+# paper's ELM (H = 250, input weights U[-2, 2]) 1.9 / 2.4 cm at 500 episodes and no better
+# after; the targets are in metres and the region spans only ~0.7 m, so with a = 2 the hidden
+# features are almost linear over it: a = 6 gave 1.9 / 2.4 cm, a = 6 with H = 600 0.9 / 1.1 cm
+# (0.6 / 1.3 cm already at episode 100); the LLM 0.8 / 1.4 cm at 1000 but 7.5 cm at 100.
+# γ = 5 cm, R = 10, σ_act = 0.1 rad.
+DEFAULTS = dict(episodes=3000, seed=1, rollouts=10, gamma=0.05, sigma_act=0.1,
+                learner="elm", hidden=600, input_range=6.0, spacing=0.05, backend="rollout")
 
 
-def learner_of(name: str, hidden: Optional[int]):
+def learner_of(name: str, hidden: Optional[int], input_range: Optional[float] = None):
     if name == "elm":
-        return sb.Elm(hidden=hidden) if hidden else "elm"
+        return sb.Elm(hidden=hidden, input_range=input_range)
     if name == "llm":
         return "llm"
     raise ValueError(f"--learner {name!r}: elm or llm")
@@ -47,6 +51,8 @@ def main(argv: Optional[Sequence[str]] = None) -> Dict[str, Any]:
     p.add_argument("--sigma-task", type=float, default=None, help="m (default 0.75 gamma)")
     p.add_argument("--learner", default=DEFAULTS["learner"], choices=["elm", "llm"])
     p.add_argument("--hidden", type=int, default=DEFAULTS["hidden"], help="ELM hidden neurons")
+    p.add_argument("--input-range", type=float, default=DEFAULTS["input_range"],
+                   help="ELM input weights from U[-a, a] (targets in m)")
     p.add_argument("--spacing", type=float, default=DEFAULTS["spacing"], help="test grid, m")
     p.add_argument("--backend", default=DEFAULTS["backend"], choices=["rollout", "python"])
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None)
@@ -62,7 +68,7 @@ def main(argv: Optional[Sequence[str]] = None) -> Dict[str, Any]:
         "task": "pusher-reach", "model": "gymnasium Pusher-v5 (pusher_v5.xml)",
         "episodes": a.episodes, "seed": a.seed, "rollouts": a.rollouts, "gamma": a.gamma,
         "sigma_act": a.sigma_act, "sigma_task": a.sigma_task, "learner": a.learner,
-        "hidden": a.hidden, "bounds": plant.bounds, "demonstration": y0,
+        "hidden": a.hidden, "input_range": a.input_range, "bounds": plant.bounds, "demonstration": y0,
         "demonstration_outcome": x0,
         "plant": {"kp": plant.sim.kp, "kd": plant.sim.kd, "tol_rad_s": plant.tol,
                   "max_time_s": plant.max_time, "contacts": False, "backend": a.backend,
@@ -76,7 +82,7 @@ def main(argv: Optional[Sequence[str]] = None) -> Dict[str, Any]:
     folder.settings(settings)
     babbler = sb.Babbler(y0, x0, rollouts=a.rollouts, gamma=a.gamma, sigma_act=a.sigma_act,
                          sigma_task=a.sigma_task, bounds=plant.bounds,
-                         learner=learner_of(a.learner, a.hidden), seed=a.seed)
+                         learner=learner_of(a.learner, a.hidden, a.input_range), seed=a.seed)
 
     def evaluate(b) -> Dict[str, Any]:
         saved = plant.sim.plant_seconds

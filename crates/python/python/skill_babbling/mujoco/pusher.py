@@ -149,7 +149,7 @@ class _Sim:
         out = np.empty((len(qpos), self.nstate))
         for i, q in enumerate(qpos):
             mujoco.mj_resetData(self.model, d)
-            d.qpos[self.qadr] = q
+            d.qpos[self.qadr] = np.clip(q, *self.bounds)
             mujoco.mj_getState(self.model, d, out[i], _STATE)
         return out
 
@@ -305,16 +305,24 @@ class PusherPush:
     ``settle_time`` s so the object comes to rest (it is damped on its slide joints). The
     outcome is the object's position at the end. Contacts stay on (they are the point); the
     model's contacts are frictionless (condim 1), so the wrist pushes along contact normals.
+
+    Contacts are made harder than in the XML (:func:`harden_contacts`, ``solimp``): with the
+    model's default impedance (0.9 → 0.95) the wrist's cross bar sinks 5 cm into the object
+    under the PD's torques, passes through it and leaves it 1.4 cm *behind* its start
+    (measured on the demonstration); with (0.99, 0.999, 1 mm) the penetration stays below
+    2 mm and the demonstration pushes the object about 12 cm.
     """
 
     outcome_dim = 2
 
     def __init__(self, demo: Optional[np.ndarray] = None, basis: int = 6, hold: int = 3,
                  settle_time: float = 1.0, kp=10.0, kd=2.0, backend: str = "rollout",
-                 substeps: int = 1):
+                 substeps: int = 1, solimp=(0.99, 0.999, 0.001)):
         from .. import Dmp
 
         self.sim = _Sim(True, kp, kd, backend, substeps)
+        for m in (self.sim.model, self.sim.servo):
+            harden_contacts(m, solimp)
         self.demo = push_demonstration() if demo is None else np.asarray(demo, float)
         self.dmp = Dmp.fit(self.demo, basis=basis)
         self.basis = int(basis)
@@ -377,10 +385,18 @@ class PusherPush:
         return obj.copy()
 
 
+def harden_contacts(model: mujoco.MjModel, solimp=(0.99, 0.999, 0.001)) -> None:
+    """Sets ``geom_solimp`` (dmin, dmax, width) of every colliding geom of ``model`` (the
+    table, the wrist's three capsules, the object): harder contacts, see :class:`PusherPush`."""
+    ids = np.flatnonzero((model.geom_contype != 0) | (model.geom_conaffinity != 0))
+    model.geom_solimp[ids, :3] = np.asarray(solimp, float)
+
+
 def arm_ik_plane(pan: float, r: float, z: float) -> np.ndarray:
     """A posture (7,) putting ``tips_arm`` at horizontal distance ``r`` from the pan axis in
-    direction ``pan`` and at height ``z``, the upper-arm and forearm rolls 0, the wrist's fork
-    horizontal (wrist flex = −(lift + elbow)), elbow bent up. Closed-form two-link IK in the
+    direction ``pan`` and at height ``z``, the upper-arm and forearm rolls 0, elbow bent up, the
+    wrist's fork horizontal (wrist flex = −(lift + elbow)) where the wrist's range allows, else
+    tilted up (its prongs clear of the table). Closed-form two-link IK in the
     arm's vertical plane (shoulder lift 0.1 m from the pan axis, links 0.4 m and 0.321 m)."""
     a, b = 0.4, 0.321
     x = r - 0.1
@@ -389,22 +405,24 @@ def arm_ik_plane(pan: float, r: float, z: float) -> np.ndarray:
     t2 = -np.arccos(c2)  # elbow flex <= 0
     # lift θ1 rotates x towards −z: tip = (a cos θ1 + b cos(θ1+θ2), −a sin θ1 − b sin(θ1+θ2))
     t1 = np.arctan2(-z, x) - np.arctan2(b * np.sin(t2), a + b * np.cos(t2))
-    return np.array([pan, t1, 0.0, t2, 0.0, -(t1 + t2), 0.0])
+    flex = float(np.clip(-(t1 + t2), -1.094, 0.0))  # the wrist flex range of Pusher-v5
+    return np.array([pan, t1, 0.0, t2, 0.0, flex, 0.0])
 
 
 def push_demonstration(samples: int = 100) -> np.ndarray:
-    """The hand-designed push (K, 7) rad: the wrist's fork, held horizontal 5 cm above the
-    table, starts 26 cm behind the object on the line from the arm's base through the object,
-    and moves out along that line (minimum-jerk timing, straight in the arm's vertical plane
-    via closed-form IK) until 1 cm short of the arm's reach: its cross bar pushes the object
-    about 12 cm away from the base."""
+    """The hand-designed push (K, 7) rad: the wrist (``tips_arm``) 5 cm above the table, its
+    fork level or tilted up, starts 21 cm behind the object's centre (r = 0.50 m from the pan
+    axis; nearer, the shoulder lift leaves its range) on the line from the arm's base through
+    the object, and moves out along that line (minimum-jerk timing, straight in the arm's
+    vertical plane via closed-form IK) to 1 cm short of the arm's reach at that height: the
+    fork's cross bar meets the object and pushes it about 12 cm away from the base."""
     base = np.array([0.0, -0.6])
     obj = np.array([0.45, -0.05])
     v = obj - base
     pan = float(np.arctan2(v[1], v[0]))
     r_obj = float(np.linalg.norm(v))
     z = -0.275
-    r0, r1 = r_obj - 0.26, 0.1 + np.sqrt(0.721 ** 2 - z * z) - 0.01
+    r0, r1 = r_obj - 0.21, 0.1 + np.sqrt(0.721 ** 2 - z * z) - 0.01
     s = np.linspace(0.0, 1.0, samples)
     s = 10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5
     return np.stack([arm_ik_plane(pan, r0 + (r1 - r0) * u, z) for u in s])
