@@ -24,6 +24,14 @@ import skill_babbling as sb
 from skill_babbling.examples import RunFolder, run_babbling
 from skill_babbling.mujoco import PusherPush, push_test_set
 
+# Measured (1500 episodes, 166 test targets, errors of the executed predictions): the paper's
+# ELM, seed 1: median 6.6 cm, mean 8.1 cm, 97 % of the targets inside the explored workspace;
+# the reaching settings (H = 600, a = 8), seeds 1-3: median 6.9 / 6.3 / 7.5 cm, mean
+# 8.4 / 8.6 / 8.9 cm, 96-98 % inside (from 12.5 cm with the demonstration alone). Coverage is
+# not the limit, the learner's averaging is: frictionless contacts push the object along the
+# cross bar's normal, so most actions move it along the line of the demonstration and the
+# positions off that line come from glancing contacts whose actions differ a lot from their
+# neighbours' (a multi-valued, discontinuous map that a smooth inverse model averages).
 DEFAULTS = dict(episodes=1500, seed=1, rollouts=10, gamma=0.02, sigma_rel=0.3, sigma_goal=0.1,
                 basis=6, learner="elm", hidden=None, input_range=None, spacing=0.02)
 
