@@ -26,7 +26,7 @@ episode can be simulated either
   model's own motors, ``mujoco.mj_step(model, data, nstep=k)`` between PD updates.
 
 With ``substeps=1`` both give the same trajectories to round-off (the test suite checks it);
-``mujoco.rollout`` is about 3× faster on this model because it crosses from Python to C once per
+``mujoco.rollout`` is about 4× faster on this model (25 ms against 103 ms for 10 rollouts) because it crosses from Python to C once per
 chunk instead of once per rollout and step.
 """
 
