@@ -23,8 +23,8 @@ from skill_babbling.examples import RunFolder, run_babbling
 from skill_babbling.mujoco import PusherReach, reach_demonstration, reach_test_set
 
 # Chosen on 1000-episode runs of seed 1 (median / mean test error at episode 1000): the
-# paper's ELM (H = 250, input weights U[-2, 2]) 2.4 / 3.5 cm at 500 episodes, no better
-# after; the targets are in metres and the region spans only ~0.7 m, so with a = 2 the hidden
+# paper's ELM (H = 250, input weights U[-2, 2]) 2.4 / 3.5 cm at 500 episodes (2.2 / 3.3
+# at 100; not run longer); the targets are in metres and the region spans only ~0.7 m, so with a = 2 the hidden
 # features are almost linear over it: a = 6 gave 1.9 / 2.4 cm, a = 6 with H = 600 0.9 / 1.1 cm
 # (0.6 / 1.3 cm already at episode 100); the LLM 0.8 / 1.4 cm at 1000 but 7.5 cm at 100.
 # γ = 5 cm, R = 10, σ_act = 0.1 rad.
