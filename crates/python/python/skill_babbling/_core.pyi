@@ -201,3 +201,36 @@ def run_experiment(
     force: bool = False,
     settings: Optional[Dict[str, Any]] = None,
 ) -> Dict[str, Any]: ...
+
+# Studies as plans of runs (used by skill_babbling.ray); plans are JSON text.
+Path = Union[str, PathLike[str]]
+
+class FolderLock:
+    def release(self) -> None: ...
+
+def plan_trials(
+    name: str,
+    trials: int,
+    out: Path,
+    seed: Optional[int] = None,
+    episodes: Optional[int] = None,
+    learner: Optional[str] = None,
+    settings: Optional[Dict[str, Any]] = None,
+    config: Optional[Path] = None,
+) -> str: ...
+def plan_scaling(
+    dofs: Sequence[int],
+    learners: Sequence[str],
+    trials: int,
+    out: Path,
+    seed: Optional[int] = None,
+    episodes: Optional[int] = None,
+    settings: Optional[Dict[str, Any]] = None,
+    config: Optional[Path] = None,
+) -> str: ...
+def run_planned(run: str, out: Path, resume: bool = False, force: bool = False) -> Dict[str, Any]: ...
+def prepare_trials(plan: str, force: bool = False) -> FolderLock: ...
+def claim_folder(out: Path, force: bool = False) -> FolderLock: ...
+def store_run(dir: Path, files: Dict[str, bytes], force: bool = False) -> None: ...
+def finish_trials(plan: str) -> Dict[str, Any]: ...
+def finish_scaling(plan: str) -> Dict[str, Any]: ...
