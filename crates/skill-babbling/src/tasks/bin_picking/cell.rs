@@ -232,9 +232,17 @@ impl Cell {
         }
         let capsule = Capsule::new(Vector::from(a), Vector::from(b), r);
         for (pose, cuboid) in &self.shapes {
-            // With a prediction larger than the cell, parry reports every pair's signed distance.
-            if let Ok(Some(c)) = query::contact(&Pose::IDENTITY, &capsule, pose, cuboid, 1e3) {
-                best = best.min(c.dist);
+            // With a prediction larger than the cell, parry reports every pair's signed distance,
+            // except that it reports no contact for some pairs within about 1 µm of touching
+            // (found by the MuJoCo check, `mujoco_bin_check.py --boundary`); then the two are
+            // apart, and the distance query measures how far.
+            match query::contact(&Pose::IDENTITY, &capsule, pose, cuboid, 1e3) {
+                Ok(Some(c)) => best = best.min(c.dist),
+                _ => {
+                    if let Ok(d) = query::distance(&Pose::IDENTITY, &capsule, pose, cuboid) {
+                        best = best.min(d.distance);
+                    }
+                }
             }
         }
         best
@@ -459,6 +467,28 @@ mod tests {
         }
         eprintln!("{tried} separated postures, {near} decided by a bin box, max |Δ| {worst:.2e}");
         assert!(near > 0, "no random posture was closest to the bin");
+    }
+
+    /// A posture whose upper arm is 0.27 µm from the wall at small x, for which parry's
+    /// `contact` reports no contact at all: the clearance must still be that distance (it was
+    /// 5.3 mm, the next obstacle's).
+    #[test]
+    fn bin_cell_clearance_at_a_near_touch_parry_misses() {
+        let (cell, robot) = (Cell::paper(), robot());
+        let q = [
+            0x40043a6903a2c9ad,
+            0x3ff771cc00ca6ea8,
+            0x400356376f1b1cd5,
+            0x3fed6521764a5916,
+            0x3fc3a26414502bf0,
+            0xbff804afd9bb3781,
+            0x400128a0e154cb8e,
+        ]
+        .map(f64::from_bits);
+        let frames = robot.frames(&q).unwrap();
+        let c = cell.clearance(&frames);
+        assert!((c - 2.7085e-7).abs() < 1e-10, "clearance {c}");
+        assert!(!cell.collides(&frames));
     }
 
     /// Timing, run with `cargo test --release -p skill-babbling --lib bin_cell_timing -- --ignored --nocapture`.
