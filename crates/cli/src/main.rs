@@ -4,14 +4,16 @@ mod output;
 mod plot;
 mod progress;
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use progress::Progress;
 use skill_babbling::core::Valid;
 use skill_babbling::experiments::config::{Config, ExperimentKind};
 use skill_babbling::experiments::skill::Skill;
+use skill_babbling::experiments::tasks::bin_task;
 use skill_babbling::experiments::{RunMonitor, RunOptions, TrialsOptions, run, scaling, trials};
 use skill_babbling::learners::LearnerKind;
+use skill_babbling::tasks::bin_picking::mjcf;
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -201,6 +203,22 @@ enum Command {
         /// The experiment.
         experiment: Experiment,
     },
+    /// Write a MuJoCo model (MJCF) of an experiment's scene, generated from the library's own
+    /// model: the robot, the cell and exactly the contact pairs the library checks.
+    ExportMjcf {
+        /// The scene.
+        scene: Scene,
+        /// File to write [default: standard output].
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+/// A scene with a MuJoCo model; only bin picking has 3-D geometry.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum Scene {
+    /// Sect. 5.3: the KUKA LWR 4 in the bin-picking cell.
+    BinPicking,
 }
 
 /// Exit code of a run stopped by Ctrl-C (128 + SIGINT), as shells report it.
@@ -472,6 +490,20 @@ fn real_main() -> Result<Outcome> {
                 "{}",
                 Config::preset(experiment.into()).resolve()?.to_toml()?
             );
+            Ok(Outcome::Done)
+        }
+        Command::ExportMjcf { scene, out } => {
+            let xml = match scene {
+                Scene::BinPicking => mjcf::mjcf(&bin_task()?),
+            };
+            match out {
+                Some(path) => {
+                    std::fs::write(&path, xml)
+                        .with_context(|| format!("cannot write {}", path.display()))?;
+                    println!("wrote {}", path.display());
+                }
+                None => print!("{xml}"),
+            }
             Ok(Outcome::Done)
         }
     }

@@ -43,7 +43,7 @@ pub const SHOULDER_HEIGHT: f64 = 0.31;
 pub const TOOL_LENGTH: f64 = 0.103;
 
 /// Standard DH parameters `(d, a, α)` of joints 1..7; every joint offset is 0.
-const DH: [(f64, f64, f64); DOF] = {
+pub(super) const DH: [(f64, f64, f64); DOF] = {
     use std::f64::consts::FRAC_PI_2 as H;
     [
         (0.0, 0.0, H),

@@ -10,6 +10,7 @@
 pub mod cell;
 mod geometry;
 pub mod kuka;
+pub mod mjcf;
 
 use crate::core::{ActionBounds, InRegion, InverseModel, Plant, Rollout, Softmax, SoftmaxNorm};
 use crate::core::{Criterion, Trajectory};
