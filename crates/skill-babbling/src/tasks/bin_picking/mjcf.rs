@@ -8,8 +8,12 @@
 //! of [`Lwr4::frames`] is then at `(aₖ, 0, dₖ)` in body k (the sites `frame1`..`frame7`).
 //!
 //! The geometry is what [`Cell::collides`] checks: the capsules of [`Cell::capsules`] as capsule
-//! geoms (each in the body in which both its ends are fixed), the bin's boxes as box geoms, the
-//! table and the ceiling as planes (a MuJoCo plane is a half-space, like the library's). Every
+//! geoms (each in the body in which both its ends are fixed), the bin's boxes as convex meshes of
+//! their corners, the table and the ceiling as planes (a MuJoCo plane is a half-space, like the
+//! library's). Not box geoms: MuJoCo's dedicated capsule–box collider (4.0.1) misses a capsule
+//! whose axis passes through a thin box with both ends outside it (a forearm through a 1 cm
+//! wall, 11 cm deep: 34 of 10⁶ random postures); capsule–mesh pairs go through its general
+//! convex collider, which finds them. Every
 //! geom has `contype = conaffinity = 0`, and the pairs the library checks are listed as explicit
 //! `<pair>`s: each arm link against the table, the ceiling and every box; the base column
 //! against the ceiling and the boxes (it stands on the table); no self-collision. Explicit pairs
@@ -27,7 +31,7 @@ use super::kuka::{DH, DOF, JOINT_LIMITS, Lwr4, TOOL_LENGTH};
 /// hand.
 pub const CAPSULE_NAMES: [&str; 4] = ["column", "upper_arm", "forearm", "hand"];
 
-/// Names of the box geoms of [`Cell::boxes`], in its order.
+/// Names of the geoms of [`Cell::boxes`], in its order (convex meshes `NAME_hull` of the corners).
 pub const BOX_NAMES: [&str; 5] = [
     "bin_floor",
     "bin_wall_x_min",
@@ -250,6 +254,23 @@ impl Model {
             "    <geom contype=\"0\" conaffinity=\"0\" rgba=\"0.8 0.5 0.2 1\"/>"
         );
         let _ = writeln!(w, "  </default>");
+        // The boxes as convex meshes of their 8 corners around their centres (MuJoCo stores
+        // mesh vertices in single precision: half sizes of 0.005..0.16 m are exact to 1e-9 m).
+        let _ = writeln!(w, "  <asset>");
+        for (name, _, half) in &self.boxes {
+            let corners: Vec<String> = (0..8)
+                .map(|c| {
+                    let sign = |bit: usize| if c >> bit & 1 == 1 { 1.0 } else { -1.0 };
+                    vec3([sign(2) * half[0], sign(1) * half[1], sign(0) * half[2]])
+                })
+                .collect();
+            let _ = writeln!(
+                w,
+                "    <mesh name=\"{name}_hull\" vertex=\"{}\"/>",
+                corners.join("  ")
+            );
+        }
+        let _ = writeln!(w, "  </asset>");
         let _ = writeln!(w, "  <worldbody>");
         let _ = writeln!(w, "    <light pos=\"0 0 3\" dir=\"0 0 -1\"/>");
         let _ = writeln!(
@@ -263,12 +284,11 @@ impl Model {
             "    <geom name=\"ceiling\" type=\"plane\" pos=\"0 0 {}\" quat=\"0 1 0 0\" size=\"1 1 0.1\" rgba=\"0.6 0.6 0.9 0.2\"/>",
             num(self.ceiling_z)
         );
-        for (name, centre, half) in &self.boxes {
+        for (name, centre, _) in &self.boxes {
             let _ = writeln!(
                 w,
-                "    <geom name=\"{name}\" type=\"box\" pos=\"{}\" size=\"{}\" rgba=\"0.3 0.5 0.8 1\"/>",
-                vec3(*centre),
-                vec3(*half)
+                "    <geom name=\"{name}\" type=\"mesh\" mesh=\"{name}_hull\" pos=\"{}\" rgba=\"0.3 0.5 0.8 1\"/>",
+                vec3(*centre)
             );
         }
         capsule_xml(w, 4, &self.column);
@@ -372,7 +392,8 @@ fn body_poses(links: &[Link], q: &[f64; DOF]) -> Vec<Pose> {
 
 /// The MJCF model of `robot` in `cell`: bodies `link1`..`link7` with hinges `joint1`..`joint7`
 /// (ranges [`JOINT_LIMITS`], radians), capsule geoms `column`, `upper_arm`, `forearm`, `hand`
-/// (radii of [`Cell::arm`], metres), box geoms [`BOX_NAMES`], planes `table` and `ceiling`,
+/// (radii of [`Cell::arm`], metres), the boxes as convex mesh geoms [`BOX_NAMES`], planes `table`
+/// and `ceiling`,
 /// sites `frame0`..`frame7` and `tool` at the points of [`Lwr4::frames`], and the contact pairs
 /// of [`Cell::collides`] (see the module doc).
 pub fn mjcf_of(robot: &Lwr4, cell: &Cell) -> String {
@@ -497,6 +518,10 @@ mod tests {
         let names = attributes(&xml, "geom", "name");
         for n in CAPSULE_NAMES.iter().chain(&BOX_NAMES) {
             assert_eq!(names.iter().filter(|g| *g == n).count(), 1, "{n}");
+        }
+        assert_eq!(tags.iter().filter(|t| *t == "mesh").count(), BOX_NAMES.len());
+        for v in attributes(&xml, "mesh", "vertex") {
+            assert_eq!(v.split_whitespace().count(), 24);
         }
         // 3 links × (table, ceiling, 5 boxes) and the column × (ceiling, 5 boxes).
         assert_eq!(attributes(&xml, "pair", "geom1").len(), 3 * 7 + 6);
