@@ -413,8 +413,8 @@ impl PyBabbler {
         self.report(py, report)
     }
 
-    /// Runs one episode on ``plant`` (actions (R, N) -> outcomes (R, M) or (outcomes,
-    /// feasible)) and returns its report.
+    /// Runs one episode on ``plant`` (actions (R, N) -> outcomes (R, M), (outcomes,
+    /// feasible) or (outcomes, feasible, trajectories (R, S, D))) and returns its report.
     fn step(&mut self, py: Python<'_>, plant: &Bound<'_, PyAny>) -> PyResult<PyReport> {
         let plant = self.plant_of(plant)?;
         let report = self.step_on(py, &plant)?;
@@ -422,8 +422,9 @@ impl PyBabbler {
     }
 
     /// Runs ``episodes`` more episodes on ``plant``, a callable mapping the episode's actions
-    /// (R, N) to outcomes (R, M), or to ``(outcomes, feasible)`` with (R,) booleans; it is
-    /// called once per episode.
+    /// (R, N) to outcomes (R, M), to ``(outcomes, feasible)`` with (R,) booleans, or to
+    /// ``(outcomes, feasible, trajectories)`` with the motions (R, S, D) that criteria over the
+    /// motion need (bin picking's path length); it is called once per episode.
     ///
     /// ``callback(report)`` is called after each episode; returning ``False`` stops.
     /// ``progress``: text progress on stderr (default: when stderr is a terminal). An

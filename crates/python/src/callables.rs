@@ -1,6 +1,8 @@
 //! Python callables as the library's plant and criteria, and the criterion classes.
 
-use crate::convert::{Failure, array1, array2, array2_flat, flags, keep, lib_err, rows, vector};
+use crate::convert::{
+    Failure, array1, array2, array2_flat, flags, keep, lib_err, rows, trajectories, vector,
+};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
@@ -9,8 +11,8 @@ use skill_babbling::core::{
 };
 use skill_babbling::{Error, Result};
 
-/// A Python callable `actions (R, N) -> outcomes (R, M)` or `(outcomes, feasible)`, called once
-/// per episode with all R actions.
+/// A Python callable `actions (R, N) -> outcomes (R, M)`, `(outcomes, feasible)` or
+/// `(outcomes, feasible, trajectories (R, S, D))`, called once per episode with all R actions.
 pub struct PyPlant {
     pub func: Py<PyAny>,
     pub n: usize,
@@ -24,19 +26,29 @@ impl PyPlant {
         let r = actions.len() / self.n;
         let arr = array2_flat(py, r, self.n, actions.to_vec());
         let out = self.func.bind(py).call1((arr,))?;
-        let (outcomes, feasible) = match out.cast::<PyTuple>() {
-            Ok(t) if t.len() == 2 => (t.get_item(0)?, Some(t.get_item(1)?)),
-            _ => (out, None),
+        let (outcomes, feasible, paths) = match out.cast::<PyTuple>() {
+            Ok(t) if t.len() == 2 => (t.get_item(0)?, Some(t.get_item(1)?), None),
+            Ok(t) if t.len() == 3 => (t.get_item(0)?, Some(t.get_item(1)?), Some(t.get_item(2)?)),
+            _ => (out, None, None),
         };
         let (x, _) = rows(&outcomes, "plant outcomes", Some(r), self.m, false)?;
         let f = match feasible {
             Some(f) => Some(flags(&f, "plant feasible flags", r)?),
             None => None,
         };
+        // Criteria over the motion (e.g. bin picking's path length) need the trajectories.
+        let mut paths = match paths {
+            Some(t) => trajectories(&t, "plant trajectories", r)?
+                .into_iter()
+                .map(Some)
+                .collect(),
+            None => vec![None; r],
+        };
         Ok(x.iter()
             .enumerate()
             .map(|(i, o)| Rollout {
                 feasible: f.as_ref().is_none_or(|f| f[i]),
+                trajectory: paths[i].take(),
                 ..Rollout::outcome(o.to_vec())
             })
             .collect())

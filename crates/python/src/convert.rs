@@ -6,7 +6,7 @@ use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArrayDyn};
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use skill_babbling::Error;
-use skill_babbling::core::Rows;
+use skill_babbling::core::{Rows, Trajectory};
 use std::sync::{Arc, Mutex};
 
 /// A Python exception raised inside a callable the library called (a plant, a criterion),
@@ -140,6 +140,24 @@ fn shape_str(shape: &[usize]) -> String {
                 .join(", ")
         ),
     }
+}
+
+/// `len` trajectories given as a (len, S, D) array-like: each S samples of dimension D ≥ 1.
+pub fn trajectories(obj: &Bound<'_, PyAny>, name: &str, len: usize) -> PyResult<Vec<Trajectory>> {
+    let arr = as_f64(obj, name)?;
+    let view = arr.as_array();
+    let shape = view.shape().to_vec();
+    if shape.len() != 3 || shape[0] != len || shape[2] == 0 {
+        return Err(PyValueError::new_err(format!(
+            "`{name}` must have shape ({len}, S, D) with D >= 1, got shape {}",
+            shape_str(&shape)
+        )));
+    }
+    let data: Vec<f64> = view.iter().copied().collect();
+    let per = shape[1] * shape[2];
+    (0..len)
+        .map(|i| Trajectory::new(shape[2], data[i * per..(i + 1) * per].to_vec()).map_err(lib_err))
+        .collect()
 }
 
 /// Booleans, one per row: a 1-D array-like of length `len`.

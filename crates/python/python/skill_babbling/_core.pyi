@@ -16,7 +16,7 @@ __version__: str
 ArrayLike = npt.ArrayLike
 F64 = npt.NDArray[np.float64]
 Bools = npt.NDArray[np.bool_]
-PlantFn = Callable[[F64], Union[ArrayLike, Tuple[ArrayLike, ArrayLike]]]
+PlantFn = Callable[[F64], Union[ArrayLike, Tuple[ArrayLike, ArrayLike], Tuple[ArrayLike, ArrayLike, ArrayLike]]]
 CriterionFn = Callable[[F64, F64, F64, F64], ArrayLike]
 CriterionLike = Union["Softmax", "InRegion", "Feasible", "Direction", CriterionFn]
 
@@ -190,6 +190,30 @@ class Dmp:
     def goal(self) -> F64: ...
     def parameters(self, with_goal: bool = False) -> F64: ...
     def rollout(self, weights: Optional[ArrayLike] = None, steps: Optional[int] = None, with_goal: bool = False) -> F64: ...
+
+class BinPicking:
+    """The paper's bin-picking task: MJCF, the library's collision verdicts, FK, DMP motions.
+    Postures q: (K, 7) rad (or (7,)); lengths in m."""
+    def __init__(self) -> None: ...
+    def mjcf(self) -> str: ...
+    @property
+    def dof(self) -> int: ...
+    @property
+    def joint_limits(self) -> F64: ...  # (7, 2) rad
+    @property
+    def steps(self) -> int: ...
+    @property
+    def action_dim(self) -> int: ...
+    @property
+    def bounds(self) -> Optional[Tuple[F64, F64]]: ...
+    @property
+    def initial_action(self) -> F64: ...  # (N,)
+    def collides(self, q: ArrayLike) -> Any: ...  # (K,) bool, or bool
+    def clearance(self, q: ArrayLike) -> Any: ...  # (K,) m, or float
+    def within_limits(self, q: ArrayLike) -> Any: ...  # (K,) bool, or bool
+    def frames(self, q: ArrayLike) -> F64: ...  # (K, 9, 3) m, or (9, 3)
+    def tool_point(self, q: ArrayLike) -> F64: ...  # (K, 3) m, or (3,)
+    def motion(self, actions: ArrayLike, clip: bool = True) -> F64: ...  # (R, S, 7) rad, or (S, 7)
 
 def load(path: Union[str, PathLike[str]]) -> Skill: ...
 def run_experiment(
