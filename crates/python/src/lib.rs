@@ -2,6 +2,7 @@
 //! `skill_babbling._core`; the package `skill_babbling` re-exports it.
 
 mod babbler;
+mod bin_picking;
 mod callables;
 mod convert;
 mod experiment;
@@ -22,6 +23,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<experiment::PyExperimentPlant>()?;
     m.add_class::<experiment::PyTestSet>()?;
     m.add_class::<experiment::PyDmp>()?;
+    m.add_class::<bin_picking::PyBinPicking>()?;
     m.add_function(wrap_pyfunction!(babbler::load, m)?)?;
     m.add_function(wrap_pyfunction!(experiment::run_experiment, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -17,6 +17,7 @@ from typing import Any, Dict, Optional
 from . import _core
 from ._core import (
     Babbler,
+    BinPicking,
     Dmp,
     EpisodeReport,
     Proposal,
@@ -117,6 +118,7 @@ __all__ = [
     "Feasible",
     "Direction",
     "Dmp",
+    "BinPicking",
     "load",
     "run_experiment",
     "experiments",
