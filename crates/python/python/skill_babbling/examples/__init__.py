@@ -1,0 +1,2 @@
+"""Example scripts of the ``skill_babbling`` package, run as ``python -m
+skill_babbling.examples.NAME``."""
