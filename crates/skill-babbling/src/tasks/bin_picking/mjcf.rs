@@ -469,7 +469,7 @@ mod tests {
                 .chars()
                 .take_while(|c| !c.is_whitespace() && *c != '/')
                 .collect();
-            if name.is_empty() || tag.matches('"').count() % 2 != 0 {
+            if name.is_empty() || !tag.matches('"').count().is_multiple_of(2) {
                 return Err(format!("malformed tag <{tag}>"));
             }
             if stack.is_empty() {
@@ -519,7 +519,10 @@ mod tests {
         for n in CAPSULE_NAMES.iter().chain(&BOX_NAMES) {
             assert_eq!(names.iter().filter(|g| *g == n).count(), 1, "{n}");
         }
-        assert_eq!(tags.iter().filter(|t| *t == "mesh").count(), BOX_NAMES.len());
+        assert_eq!(
+            tags.iter().filter(|t| *t == "mesh").count(),
+            BOX_NAMES.len()
+        );
         for v in attributes(&xml, "mesh", "vertex") {
             assert_eq!(v.split_whitespace().count(), 24);
         }
