@@ -31,6 +31,19 @@ def test_mjcf_loads_with_seven_joints(task):
     assert m.npair == 27
     # Nothing collides outside the explicit pairs.
     assert (m.geom_contype == 0).all() and (m.geom_conaffinity == 0).all()
+    # The bin's convex meshes sit where the cell's boxes are (docs/design.md §5), to float32.
+    d = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, d)
+    expected = {"bin_floor": ([0.32, -0.16, 0.0], [0.64, 0.16, 0.01]),
+                "bin_wall_x_max": ([0.63, -0.16, 0.0], [0.64, 0.16, 0.31]),
+                "bin_wall_y_min": ([0.33, -0.16, 0.0], [0.63, -0.15, 0.31])}
+    for name, (lo, hi) in expected.items():
+        g = m.geom(name)
+        mesh = m.mesh(m.geom_dataid[g.id])
+        v = m.mesh_vert[mesh.vertadr[0]:mesh.vertadr[0] + mesh.vertnum[0]]
+        world = d.geom_xpos[g.id] + v @ d.geom_xmat[g.id].reshape(3, 3).T
+        np.testing.assert_allclose(world.min(0), lo, atol=1e-8)
+        np.testing.assert_allclose(world.max(0), hi, atol=1e-8)
     r = {m.geom(i).name: m.geom_size[i, 0] for i in range(m.ngeom)}
     assert (r["column"], r["upper_arm"], r["forearm"], r["hand"]) == (0.08, 0.065, 0.05, 0.04)
 
