@@ -1,7 +1,12 @@
-"""Runnable examples: ``python -m skill_babbling.examples.pusher_reach`` and
-``python -m skill_babbling.examples.pusher_push`` (need ``mujoco`` and ``gymnasium[mujoco]``).
+"""Runnable examples, each ``python -m skill_babbling.examples.NAME``:
 
-Both write a run folder through :class:`RunFolder`, the one place that knows its layout
+- ``pusher_reach``, ``pusher_push``: skills of gymnasium's Pusher-v5 arm under MuJoCo's
+  dynamics (extra ``mujoco``);
+- ``mujoco_bin_check``: the bin-picking collision model against MuJoCo's contacts;
+  ``mujoco_bin_run``: bin picking with MuJoCo as the plant (extra ``mujoco``);
+- ``tune_plant``: σ_act and γ tuned for your plant with Ray Tune (extra ``ray``).
+
+The Pusher examples write a run folder through :class:`RunFolder`, the one place that knows its layout
 (settings.json, episodes.jsonl, evaluations.jsonl, skill.json, summary.json), so that a
 library-level run-folder API can replace it.
 """
