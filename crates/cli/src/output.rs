@@ -26,11 +26,7 @@ pub fn parse_values(flag: &str, text: &str) -> Result<Vec<f64>> {
 pub fn print_summary(summary: &Summary, out: &Path) {
     println!(
         "{}: {} episodes (seed {}, stopped: {:?}), {} prototypes",
-        summary.experiment.name(),
-        summary.episodes,
-        summary.seed,
-        summary.stop_reason,
-        summary.prototypes
+        summary.experiment, summary.episodes, summary.seed, summary.stop_reason, summary.prototypes
     );
     let print_sets = |who: &str, ev: &Evaluation| {
         for s in &ev.sets {

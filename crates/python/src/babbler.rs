@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// The plant of an episode: a Python callable, or a paper experiment's plant run in Rust.
-enum AnyPlant {
+pub(crate) enum AnyPlant {
     Python(PyPlant),
     Rust(Arc<dyn Plant>),
 }
@@ -147,6 +147,32 @@ fn build_custom(
         .map_err(lib_err)
 }
 
+/// Writes the skill of `babbler` to `file`: the CLI's skill file for a paper experiment, the
+/// settings with the models for a babbler built in Python.
+pub(crate) fn write_skill(
+    origin: &Origin,
+    babbler: &Babbler,
+    file: &Path,
+) -> skill_babbling::Result<()> {
+    let model = babbler.model().clone();
+    let workspace = babbler.workspace().clone();
+    match origin {
+        Origin::Experiment(c) => Skill::new(c, model, workspace).save(file),
+        Origin::Custom(s) => {
+            let skill = CustomSkill {
+                format: PY_FORMAT.into(),
+                version: 1,
+                settings: s.clone(),
+                model,
+                workspace,
+            };
+            let text = serde_json::to_vec_pretty(&skill)
+                .map_err(|e| skill_babbling::Error::file(file, "skill file", e))?;
+            skill_babbling::experiments::files::write_atomic(file, &text)
+        }
+    }
+}
+
 /// A babbler: Algorithm 1 of the paper, one episode at a time.
 ///
 /// ``Babbler(initial_action, initial_outcome, rollouts=10, gamma=0.1, sigma_act=0.2,
@@ -170,9 +196,9 @@ fn build_custom(
 #[pyclass(module = "skill_babbling", name = "Babbler")]
 pub struct PyBabbler {
     pub inner: Babbler,
-    origin: Origin,
+    pub(crate) origin: Origin,
     criteria: Vec<Py<PyAny>>,
-    failure: Failure,
+    pub(crate) failure: Failure,
 }
 
 impl PyBabbler {
@@ -187,6 +213,21 @@ impl PyBabbler {
 
     fn n(&self) -> usize {
         self.inner.action_dim()
+    }
+
+    fn save_skill(&self, babbler: &Babbler, file: &Path) -> skill_babbling::Result<()> {
+        write_skill(&self.origin, babbler, file)
+    }
+
+    /// An independent copy, with its own criteria and failure slot (what `copy.copy` gives).
+    pub(crate) fn duplicate(slf: &Bound<'_, Self>) -> PyResult<Self> {
+        Self::__deepcopy__(slf, None)
+    }
+
+    /// Takes over the babbler of `other` (a duplicate that ran), with its failure slot.
+    pub(crate) fn take(&mut self, other: Babbler, failure: Failure) {
+        self.inner = other;
+        self.failure = failure;
     }
 
     fn m(&self) -> usize {
@@ -227,7 +268,7 @@ impl PyBabbler {
         })
     }
 
-    fn plant_of(&self, plant: &Bound<'_, PyAny>) -> PyResult<AnyPlant> {
+    pub(crate) fn plant_of(&self, plant: &Bound<'_, PyAny>) -> PyResult<AnyPlant> {
         if let Ok(p) = plant.cast::<PyExperimentPlant>() {
             let p = p.get().plant.clone();
             if p.action_dim() != self.n() || p.outcome_dim() != self.m() {
@@ -608,28 +649,7 @@ impl PyBabbler {
         } else {
             path
         };
-        let model = self.inner.model().clone();
-        let workspace = self.inner.workspace().clone();
-        match &self.origin {
-            Origin::Experiment(c) => Skill::new(c, model, workspace).save(&file),
-            Origin::Custom(s) => {
-                let skill = CustomSkill {
-                    format: PY_FORMAT.into(),
-                    version: 1,
-                    settings: s.clone(),
-                    model,
-                    workspace,
-                };
-                let text = serde_json::to_string_pretty(&skill)
-                    .map_err(|e| PyValueError::new_err(e.to_string()))?;
-                std::fs::write(&file, text).map_err(|e| skill_babbling::Error::Io {
-                    action: "cannot write".into(),
-                    path: file.clone(),
-                    source: e,
-                })
-            }
-        }
-        .map_err(lib_err)?;
+        self.save_skill(&self.inner, &file).map_err(lib_err)?;
         Ok(file)
     }
 

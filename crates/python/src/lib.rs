@@ -6,6 +6,7 @@ mod bin_picking;
 mod callables;
 mod convert;
 mod experiment;
+mod folder;
 mod study;
 
 use pyo3::prelude::*;
@@ -29,6 +30,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(experiment::run_experiment, m)?)?;
     m.add_class::<study::PyFolderLock>()?;
     for f in [
+        wrap_pyfunction!(folder::run_folder, m)?,
         wrap_pyfunction!(study::plan_trials, m)?,
         wrap_pyfunction!(study::plan_scaling, m)?,
         wrap_pyfunction!(study::run_planned, m)?,

@@ -64,13 +64,17 @@ def test_reach_babbling_beats_demonstration(tmp_path):
 
     out = tmp_path / "reach"
     summary = pusher_reach.main(["--episodes", "150", "--seed", "1", "--out", str(out),
-                                 "--spacing", "0.1", "--no-progress"])
-    evals = [json.loads(line) for line in (out / "evaluations.jsonl").read_text().splitlines()]
-    assert evals[0]["episode"] == 0 and evals[-1]["episode"] == 150
-    assert summary["median"] < evals[0]["median"] / 5  # ~30 cm -> ~1 cm
-    for f in ("settings.json", "episodes.jsonl", "skill.json", "summary.json"):
+                                 "--spacing", "0.1", "--eval-every", "50", "--no-progress"])
+    lines = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
+    evals = [line["evaluation"] for line in lines if "evaluation" in line]
+    assert [e["episode"] for e in evals] == [0, 50, 100, 150]
+    first = evals[0]["sets"][0]["error"]["median"]
+    assert summary["median"] < first / 5  # ~30 cm -> ~1 cm
+    for f in ("settings.json", "episodes.jsonl", "checkpoint.json", "skill.json",
+              "summary.json", "results.json"):
         assert (out / f).exists()
-    assert len((out / "episodes.jsonl").read_text().splitlines()) == 150
+    assert [line["episode"] for line in lines] == list(range(151))
+    assert 0.5 < summary["plant_share"] < 1.0
 
 
 def test_push_demonstration_moves_object():
@@ -88,7 +92,9 @@ def test_push_entry_point_writes_summary(tmp_path):
     subprocess.run([sys.executable, "-m", "skill_babbling.examples.pusher_push", "--episodes", "5",
                     "--seed", "2", "--out", str(out), "--no-progress"], check=True, env=env,
                    capture_output=True, timeout=120)
-    s = json.loads((out / "summary.json").read_text())
+    s = json.loads((out / "results.json").read_text())
     assert s["episodes"] == 5
     for k in ("median", "mean", "p25", "p75", "seconds", "time_per_episode", "plant_share"):
         assert isinstance(s[k], float) and math.isfinite(s[k]), k
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["experiment"] == "pusher-push" and summary["episodes"] == 5

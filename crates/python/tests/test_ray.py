@@ -51,7 +51,7 @@ def test_scaling_on_ray_equals_the_cli(local_ray, tmp_path):
             assert read(out / sub / "aggregate.json") == read(cli / sub / "aggregate.json")
             a = (out / sub / "trial-02" / "episodes.jsonl").read_text().splitlines()
             b = (cli / sub / "trial-02" / "episodes.jsonl").read_text().splitlines()
-            strip = lambda lines: [{k: v for k, v in json.loads(l).items() if k != "elapsed_us"} for l in lines]  # noqa: E731
+            strip = lambda lines: [{k: v for k, v in json.loads(l).items() if k not in ("elapsed_us", "plant_us")} for l in lines]  # noqa: E731
             assert strip(a) == strip(b)
         # What the CLI reads back: the folders are the tool's own, complete and resumable.
         r = subprocess.run([CLI, "plot", str(out), "--out", str(tmp_path / f"fig-{in_place}")],

@@ -115,7 +115,9 @@ fn log_without_timing(dir: &std::path::Path) -> Vec<serde_json::Value> {
         .lines()
         .map(|l| {
             let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
-            v.as_object_mut().unwrap().remove("elapsed_us");
+            let o = v.as_object_mut().unwrap();
+            o.remove("elapsed_us");
+            o.remove("plant_us");
             v
         })
         .collect()

@@ -23,6 +23,7 @@ from ._core import (
     Proposal,
     Skill,
     load,
+    run_folder,
     run_experiment as _run_experiment,
     __version__,
 )
@@ -121,5 +122,6 @@ __all__ = [
     "BinPicking",
     "load",
     "run_experiment",
+    "run_folder",
     "experiments",
 ]

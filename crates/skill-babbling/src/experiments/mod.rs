@@ -16,6 +16,6 @@ pub mod trials;
 
 pub use config::{BinSettings, Config, ExperimentKind, HeightStart, MAX_DOF, ViaSettings};
 pub use experiment::Experiment;
-pub use run::{RunMonitor, RunOptions, Summary, run};
+pub use run::{Assembled, RunMonitor, RunOptions, RunSettings, Schedule, Summary, run, run_with};
 pub use skill::Skill;
 pub use trials::{Aggregate, Spread, TrialsOptions, run_trials, run_trials_by_learner};

@@ -5,11 +5,13 @@ use super::config::{Config, ExperimentKind};
 use super::experiment::Experiment;
 use super::files::{claim, create_dir, read_json, write_atomic, write_json};
 use super::skill::Skill;
+use crate::core::Plant;
 use crate::core::{
     BabblerState, Cancel, Control, EpisodeReport, Frequency, Observer, Observers, Prototypes,
     StopReason, StopRule, Valid, WorkspaceModel,
 };
 use crate::error::{Error, Result};
+use crate::evaluation::Evaluator;
 use crate::evaluation::metrics::{ErrorStats, error_stats};
 use crate::evaluation::{Evaluation, EvaluationLog};
 use crate::learners::{AnyModel, Babbler};
@@ -56,13 +58,14 @@ const CHECKPOINT_VERSION: u32 = 2;
 /// stopped. The history (evaluations, times) lives in the append-only `episodes.jsonl`, so
 /// that a checkpoint costs the same at episode 100 and at episode 100,000.
 #[derive(Serialize, Deserialize)]
-pub struct Checkpoint {
+#[serde(bound(deserialize = "S: serde::de::DeserializeOwned"))]
+pub struct Checkpoint<S = Config> {
     /// `skill-babbling/checkpoint`.
     pub format: String,
     /// The format's version.
     pub version: u32,
     /// The resolved settings of the run: a resume may change only the episode budget.
-    pub settings: Config,
+    pub settings: S,
     /// The babbler's state (including an episode asked but not told).
     pub state: BabblerState<AnyModel, Prototypes>,
 }
@@ -70,8 +73,8 @@ pub struct Checkpoint {
 /// `summary.json`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Summary {
-    /// The experiment.
-    pub experiment: ExperimentKind,
+    /// The experiment ("planar-arm", …), or the name a binding gave its own run.
+    pub experiment: String,
     /// The run's seed.
     pub seed: u64,
     /// Episodes run.
@@ -93,6 +96,9 @@ pub struct Summary {
     pub time_per_episode_us: Option<ErrorStats>,
     /// Sum of that time over all episodes, seconds.
     pub algorithm_seconds: f64,
+    /// The plant's part of it (its rollouts), seconds.
+    #[serde(default)]
+    pub plant_seconds: f64,
     /// Share of all rollouts that failed: a non-finite outcome or action, or an outcome outside
     /// the plant's outcome bounds.
     #[serde(default)]
@@ -119,15 +125,126 @@ pub struct Snapshot {
 }
 
 /// Time per episode, in microseconds, shared by the observers that record and save it.
-type Timings = Arc<Mutex<Vec<f64>>>;
+/// Per episode: its time (algorithm and plant) and the plant's part of it, microseconds.
+type Timings = Arc<Mutex<Vec<[f64; 2]>>>;
 
-fn read_timings(t: &Timings) -> Vec<f64> {
+fn read_timings(t: &Timings) -> Vec<[f64; 2]> {
     t.lock().unwrap_or_else(|e| e.into_inner()).clone()
+}
+
+/// The episode budget and the checkpoint schedule of a run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Schedule {
+    /// Episode budget.
+    pub episodes: u64,
+    /// Stop after this many episodes without a new prototype, if set.
+    pub patience: Option<u64>,
+    /// Stop with an error after this many episodes in a row that learned nothing.
+    pub idle_limit: u64,
+    /// Checkpoint period, episodes (the log is flushed with it).
+    pub checkpoint_every: u64,
+    /// Least wall time between two checkpoints after the first, seconds.
+    pub checkpoint_seconds: f64,
+    /// Episodes after which the models are saved to `snapshots/`.
+    pub snapshots: Vec<u64>,
+}
+
+/// What a run folder needs to know of a run's settings, whoever made them: the paper's
+/// experiments ([`Config`]) and a binding's own babblers alike. They are stored in the
+/// checkpoint, so that a resume can refuse changed settings.
+pub trait RunSettings: Clone + Serialize + serde::de::DeserializeOwned {
+    /// The run's name in `summary.json` (the experiment, e.g. "planar-arm").
+    fn name(&self) -> String;
+    /// The seed of the run's random stream.
+    fn seed(&self) -> u64;
+    /// Its budget and checkpoints.
+    fn schedule(&self) -> Schedule;
+    /// The settings file of the run folder: its name and contents.
+    fn settings_file(&self) -> Result<(&'static str, String)>;
+    /// Refuses a resume with settings `self` of a run checkpointed with `saved`: anything but
+    /// the episode budget differs (the error names the setting).
+    fn check_unchanged(&self, saved: &Self) -> Result<()>;
+    /// Refuses a run that cannot fit in memory, and warns `monitor` of one that may outgrow
+    /// it, before anything is allocated.
+    fn check_memory(&self, _monitor: Option<&Arc<dyn RunMonitor>>) -> Result<()> {
+        Ok(())
+    }
+    /// Saves the learned skill of `babbler` to `path` (`skill.json`).
+    fn save_skill(&self, babbler: &Babbler, path: &Path) -> Result<()>;
+}
+
+/// A run assembled from its settings: what [`run_with`] drives.
+pub struct Assembled {
+    /// A new babbler (a resume restores its state).
+    pub babbler: Babbler,
+    /// The plant it babbles on.
+    pub plant: Arc<dyn Plant>,
+    /// Its evaluator (test sets, period, metrics).
+    pub evaluator: Evaluator,
+    /// The evaluation of a fixed baseline, if the task has one (`baseline.json`).
+    pub baseline: Option<Evaluation>,
+    /// The learner, described for `summary.json`.
+    pub learner: String,
+}
+
+impl RunSettings for Config {
+    fn name(&self) -> String {
+        self.experiment.name().into()
+    }
+    fn seed(&self) -> u64 {
+        self.seed
+    }
+    fn schedule(&self) -> Schedule {
+        Schedule {
+            episodes: self.episodes,
+            patience: self.patience,
+            idle_limit: self.idle_limit,
+            checkpoint_every: self.checkpoint_every,
+            checkpoint_seconds: self.checkpoint_seconds,
+            snapshots: self.snapshots.clone(),
+        }
+    }
+    fn settings_file(&self) -> Result<(&'static str, String)> {
+        Ok(("settings.toml", self.to_toml()?))
+    }
+    fn check_unchanged(&self, saved: &Self) -> Result<()> {
+        unchanged_settings(saved, self)
+    }
+    fn check_memory(&self, monitor: Option<&Arc<dyn RunMonitor>>) -> Result<()> {
+        check_memory(self, monitor)
+    }
+    fn save_skill(&self, babbler: &Babbler, path: &Path) -> Result<()> {
+        Skill::new(self, babbler.model().clone(), babbler.workspace().clone()).save(path)
+    }
 }
 
 /// Runs (or resumes) the experiment of `config` into `opts.out`.
 pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
+    let settings = (*config).clone();
+    let (summary, _) = run_with(settings, opts, move |cancel| {
+        let experiment = Experiment::with_cancel(config, cancel)?;
+        Ok(Assembled {
+            babbler: experiment.babbler()?,
+            evaluator: experiment.evaluator()?,
+            baseline: experiment.evaluate_baseline()?,
+            learner: experiment.learner().describe(),
+            plant: experiment.plant().clone(),
+        })
+    })?;
+    Ok(summary)
+}
+
+/// Runs (or resumes) into `opts.out` the run that `assemble` builds from `settings`: the run
+/// folder of [`run`] for any plant. `assemble` is called once the folder is claimed and a
+/// resume checked; it should stop early with [`Error::Cancelled`] when its `Cancel` asks.
+/// Returns the summary and the babbler as the run left it.
+pub fn run_with<S: RunSettings>(
+    settings: S,
+    opts: &RunOptions,
+    assemble: impl FnOnce(&Cancel) -> Result<Assembled>,
+) -> Result<(Summary, Babbler)> {
     let out = &opts.out;
+    let schedule = settings.schedule();
     let checkpoint_path = out.join("checkpoint.json");
     if !opts.resume
         && !opts.force
@@ -138,18 +255,18 @@ pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
             out.display()
         )));
     }
-    check_memory(&config, opts.monitor.as_ref())?;
+    settings.check_memory(opts.monitor.as_ref())?;
     let _lock = claim(out, opts.force && !opts.resume)?;
     let log_path = out.join("episodes.jsonl");
     // Everything a resume rests on is checked before any file is touched.
     // A run killed before its first checkpoint has nothing to resume from: it starts over.
     let resumed = if opts.resume && checkpoint_path.exists() {
-        let ckpt = read_checkpoint(&checkpoint_path)?;
-        unchanged_settings(&ckpt.settings, &config)?;
-        if config.episodes < ckpt.state.episode {
+        let ckpt: Checkpoint<S> = read_checkpoint(&checkpoint_path)?;
+        settings.check_unchanged(&ckpt.settings)?;
+        if schedule.episodes < ckpt.state.episode {
             return Err(Error::setting(
                 "episodes",
-                config.episodes,
+                schedule.episodes,
                 format!(
                     "at least the {} episodes the run in {} has done",
                     ckpt.state.episode,
@@ -162,7 +279,8 @@ pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
     } else {
         None
     };
-    write_atomic(&out.join("settings.toml"), config.to_toml()?.as_bytes())?;
+    let (settings_name, settings_text) = settings.settings_file()?;
+    write_atomic(&out.join(settings_name), settings_text.as_bytes())?;
 
     // A Ctrl-C during a slow setup (the raster of a 1000-joint arm takes a minute) ends it at
     // once; nothing was run, so there is nothing to checkpoint, and a resume starts over.
@@ -173,10 +291,13 @@ pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
         }
         None => Cancel::never(),
     };
-    let experiment = Experiment::with_cancel(config.clone(), &cancel)?;
-    let mut babbler = experiment.babbler()?;
-    let mut evaluator = experiment.evaluator()?;
-    let baseline_evaluation = experiment.evaluate_baseline()?;
+    let Assembled {
+        mut babbler,
+        plant,
+        mut evaluator,
+        baseline: baseline_evaluation,
+        learner,
+    } = assemble(&cancel)?;
     if let Some(b) = &baseline_evaluation {
         write_json(&out.join("baseline.json"), b)?;
     }
@@ -194,31 +315,33 @@ pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
     }
     let evaluations = evaluator.history().clone();
     let eval_frequency = evaluator.frequency();
-    let c = &*config;
     let mut log = EpisodeLog::open(&log_path, evaluations.clone(), timings.clone())?
-        .flush_every(c.checkpoint_every);
+        .flush_every(schedule.checkpoint_every);
     log.invalid = invalid.clone();
     let mut checkpoints = Checkpointer {
         path: checkpoint_path,
-        settings: (*config).clone(),
-        min_interval: std::time::Duration::from_secs_f64(c.checkpoint_seconds),
+        settings: settings.clone(),
+        min_interval: std::time::Duration::from_secs_f64(schedule.checkpoint_seconds),
         last: None,
     };
     let mut observers = Observers::new()
         .with(&mut evaluator, eval_frequency)
         .with(&mut log, Frequency::Always);
-    if !c.snapshots.is_empty() {
+    if !schedule.snapshots.is_empty() {
         observers.push(
             Snapshots {
                 dir: out.join("snapshots"),
-                episodes: c.snapshots.clone(),
+                episodes: schedule.snapshots.clone(),
             },
             Frequency::Always,
         );
     }
-    observers.push(&mut checkpoints, Frequency::Every(c.checkpoint_every));
+    observers.push(
+        &mut checkpoints,
+        Frequency::Every(schedule.checkpoint_every),
+    );
     if let Some(monitor) = &opts.monitor {
-        monitor.start(babbler.episode(), c.episodes);
+        monitor.start(babbler.episode(), schedule.episodes);
         observers.push(
             Progress {
                 monitor: monitor.clone(),
@@ -229,9 +352,9 @@ pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
         observers.push(Interruption(monitor.clone()), Frequency::Always);
     }
     let stop = StopRule {
-        max_episodes: Some(c.episodes),
-        patience: c.patience,
-        idle_limit: Some(c.idle_limit),
+        max_episodes: Some(schedule.episodes),
+        patience: schedule.patience,
+        idle_limit: Some(schedule.idle_limit),
     };
     // A Ctrl-C after the setup but before the first episode stops the run there, checkpointed
     // like any other stop.
@@ -239,31 +362,32 @@ pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
     let reason = if interrupted {
         StopReason::Observer
     } else {
-        babbler.run(&**experiment.plant(), &stop, &mut observers)?
+        babbler.run(&*plant, &stop, &mut observers)?
     };
     drop(observers);
     log.flush()?;
     checkpoints.save(&babbler)?;
 
-    Skill::new(c, babbler.model().clone(), babbler.workspace().clone())
-        .save(&out.join("skill.json"))?;
-    let elapsed_us = read_timings(&timings);
+    settings.save_skill(&babbler, &out.join("skill.json"))?;
+    let timed = read_timings(&timings);
+    let elapsed_us: Vec<f64> = timed.iter().map(|t| t[0]).collect();
     let summary = Summary {
-        experiment: c.experiment,
-        seed: c.seed,
+        experiment: settings.name(),
+        seed: settings.seed(),
         episodes: babbler.episode(),
         stop_reason: reason,
         prototypes: babbler.workspace().len(),
-        learner: experiment.learner().describe(),
+        learner,
         final_evaluation: evaluations.latest(),
         baseline_evaluation,
         time_per_episode_us: error_stats(&elapsed_us),
         algorithm_seconds: elapsed_us.iter().sum::<f64>() * 1e-6,
+        plant_seconds: timed.iter().map(|t| t[1]).sum::<f64>() * 1e-6,
         invalid_share: invalid.load(std::sync::atomic::Ordering::Relaxed) as f64
-            / (babbler.episode().max(1) * c.rollouts as u64) as f64,
+            / (babbler.episode().max(1) * babbler.params().rollouts as u64) as f64,
     };
     write_json(&out.join("summary.json"), &summary)?;
-    Ok(summary)
+    Ok((summary, babbler))
 }
 
 /// The memory a run needs, in bytes, estimated before anything is allocated.
@@ -371,7 +495,7 @@ fn check_memory(config: &Config, monitor: Option<&Arc<dyn RunMonitor>>) -> Resul
 }
 
 /// Reads and checks a checkpoint: its format, and a state that fits.
-fn read_checkpoint(path: &Path) -> Result<Checkpoint> {
+fn read_checkpoint<S: serde::de::DeserializeOwned>(path: &Path) -> Result<Checkpoint<S>> {
     let value: serde_json::Value = read_json(path, "checkpoint")?;
     let format = value.get("format").and_then(|f| f.as_str()).unwrap_or("");
     let version = value.get("version").and_then(|v| v.as_u64()).unwrap_or(0);
@@ -385,7 +509,7 @@ fn read_checkpoint(path: &Path) -> Result<Checkpoint> {
             ),
         ));
     }
-    let ckpt: Checkpoint =
+    let ckpt: Checkpoint<S> =
         serde_json::from_value(value).map_err(|e| Error::file(path, "checkpoint", e))?;
     if ckpt.state.workspace.is_empty() {
         return Err(Error::file(
@@ -441,8 +565,8 @@ struct Replayed {
     lines: Vec<u8>,
     /// The evaluations they record.
     evaluations: Vec<Evaluation>,
-    /// The time of each episode, microseconds.
-    elapsed_us: Vec<f64>,
+    /// The time of each episode and the plant's part of it, microseconds.
+    elapsed_us: Vec<[f64; 2]>,
     /// Invalid rollouts over those episodes.
     invalid: u64,
 }
@@ -478,11 +602,8 @@ fn replay_log(path: &Path, episode: u64) -> Result<Replayed> {
                 break;
             }
             next += 1;
-            out.elapsed_us.push(
-                rec.get("elapsed_us")
-                    .and_then(|t| t.as_f64())
-                    .unwrap_or(0.0),
-            );
+            let us = |key: &str| rec.get(key).and_then(|t| t.as_f64()).unwrap_or(0.0);
+            out.elapsed_us.push([us("elapsed_us"), us("plant_us")]);
         }
         if let Some(ev) = rec.get("evaluation") {
             let ev: Evaluation = serde_json::from_value(ev.clone()).map_err(|err| {
@@ -522,6 +643,8 @@ struct EpisodeLine<'a> {
     weight_max: Option<f64>,
     weight_mean: Option<f64>,
     elapsed_us: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    plant_us: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     evaluation: Option<&'a Evaluation>,
 }
@@ -588,6 +711,7 @@ impl Observer<Babbler> for EpisodeLog {
                 weight_max: None,
                 weight_mean: None,
                 elapsed_us: None,
+                plant_us: None,
                 evaluation: Some(&ev),
             })?;
         }
@@ -595,11 +719,12 @@ impl Observer<Babbler> for EpisodeLog {
     }
 
     fn episode(&mut self, _babbler: &Babbler, report: &EpisodeReport) -> Result<Control> {
-        let us = (report.elapsed + report.plant_elapsed.unwrap_or_default()).as_secs_f64() * 1e6;
+        let plant_us = report.plant_elapsed.map(|t| t.as_secs_f64() * 1e6);
+        let us = report.elapsed.as_secs_f64() * 1e6 + plant_us.unwrap_or(0.0);
         self.timings
             .lock()
             .unwrap_or_else(|e| e.into_inner())
-            .push(us);
+            .push([us, plant_us.unwrap_or(0.0)]);
         self.invalid
             .fetch_add(report.invalid as u64, std::sync::atomic::Ordering::Relaxed);
         let ev = self.evaluations.at(report.episode);
@@ -614,6 +739,7 @@ impl Observer<Babbler> for EpisodeLog {
             weight_max: Some(report.weights.iter().copied().fold(0.0, f64::max)),
             weight_mean: Some(report.weights.iter().sum::<f64>() / r),
             elapsed_us: Some(us),
+            plant_us,
             evaluation: ev.as_ref(),
         })?;
         if report.episode.is_multiple_of(self.flush_every) {
@@ -630,14 +756,14 @@ impl Observer<Babbler> for EpisodeLog {
 /// Writes `checkpoint.json` (register it with the checkpoint period in episodes); after the
 /// first one, at most once per `min_interval` of wall time, so that its cost per episode stays
 /// small whatever the model's size.
-pub struct Checkpointer {
+pub struct Checkpointer<S = Config> {
     path: PathBuf,
-    settings: Config,
+    settings: S,
     min_interval: std::time::Duration,
     last: Option<std::time::Instant>,
 }
 
-impl Checkpointer {
+impl<S: Serialize + Clone> Checkpointer<S> {
     fn save(&self, babbler: &Babbler) -> Result<()> {
         let ckpt = Checkpoint {
             format: CHECKPOINT_FORMAT.into(),
@@ -651,7 +777,7 @@ impl Checkpointer {
     }
 }
 
-impl Observer<Babbler> for Checkpointer {
+impl<S: Serialize + Clone> Observer<Babbler> for Checkpointer<S> {
     fn episode(&mut self, babbler: &Babbler, _report: &EpisodeReport) -> Result<Control> {
         if self.last.is_none_or(|t| t.elapsed() >= self.min_interval) {
             self.save(babbler)?;

@@ -7,8 +7,9 @@ posture), started from one hand-designed push (:func:`skill_babbling.mujoco.push
 the outcome is the object's final (x, y) on the table. The test set is a 2 cm grid over the
 object positions that random perturbations of the demonstration reach
 (:func:`skill_babbling.mujoco.push_test_set`); every evaluation executes the predicted DMPs.
-Writes settings.json, episodes.jsonl, evaluations.jsonl, skill.json, summary.json and, if
-matplotlib is installed, push.png to ``--out``.
+Writes the CLI's run folder to ``--out`` (settings.json, episodes.jsonl with the evaluations,
+checkpoint.json, skill.json, summary.json; ``--resume`` continues it), the example's own
+measures to results.json and, if matplotlib is installed, push.png.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from typing import Any, Dict, Optional, Sequence
 import numpy as np
 
 import skill_babbling as sb
-from skill_babbling.examples import RunFolder, run_babbling
+from skill_babbling.examples import plain, results
 from skill_babbling.mujoco import PusherPush, push_test_set
 
 # Measured (1500 episodes, 166 test targets, errors of the executed predictions): the paper's
@@ -88,6 +89,9 @@ def main(argv: Optional[Sequence[str]] = None) -> Dict[str, Any]:
     p.add_argument("--input-range", type=float, default=DEFAULTS["input_range"])
     p.add_argument("--spacing", type=float, default=DEFAULTS["spacing"], help="test grid, m")
     p.add_argument("--backend", default="rollout", choices=["rollout", "python"])
+    p.add_argument("--eval-every", type=int, default=100, help="episodes between evaluations")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out")
+    p.add_argument("--force", action="store_true", help="overwrite a finished run in --out")
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None)
     a = p.parse_args(argv)
 
@@ -98,16 +102,13 @@ def main(argv: Optional[Sequence[str]] = None) -> Dict[str, Any]:
     test = push_test_set(plant, spacing=a.spacing)
     targets = test["targets"]
     sigma = plant.action_noise(rel=a.sigma_rel, goal=a.sigma_goal)
-    bounds = plant.action_bounds()
-    settings = {
+    task = {
         "task": "pusher-push", "model": "gymnasium Pusher-v5 (pusher_v5.xml)",
-        "episodes": a.episodes, "seed": a.seed, "rollouts": a.rollouts, "gamma": a.gamma,
-        "sigma_rel": a.sigma_rel, "sigma_goal": a.sigma_goal, "sigma_act": sigma,
-        "learner": a.learner, "hidden": a.hidden, "input_range": a.input_range,
+        "sigma_rel": a.sigma_rel, "sigma_goal": a.sigma_goal,
         "dmp": {"basis": a.basis, "samples": len(plant.demo), "hold_steps": plant.hold,
                 "settle_steps": plant.settle_steps, "with_goal": True},
-        "action_dim": plant.action_dim, "bounds": bounds, "demonstration": plant.demo,
-        "demonstration_outcome": x0, "object_start": plant.object_start(),
+        "demonstration": plant.demo, "demonstration_outcome": x0,
+        "object_start": plant.object_start(),
         "plant": {"kp": plant.sim.kp, "kd": plant.sim.kd, "backend": a.backend,
                   "contacts": True, "solimp": [0.99, 0.999, 0.001]},
         "test_set": {"rule": "push_test_set: 1000 DMP actions demo + 3 sigma noise (seed 0), "
@@ -115,48 +116,29 @@ def main(argv: Optional[Sequence[str]] = None) -> Dict[str, Any]:
                              "keep points within 1 cm of one", "spacing": a.spacing,
                      "targets": len(targets)},
     }
-    folder = RunFolder(a.out)
-    folder.settings(settings)
     learner = sb.Elm(hidden=a.hidden, input_range=a.input_range) if a.learner == "elm" else "llm"
     babbler = sb.Babbler(y0, x0, rollouts=a.rollouts, gamma=a.gamma, sigma_act=sigma,
-                         bounds=bounds, learner=learner, seed=a.seed)
-    last = {}
-
-    def evaluate(b) -> Dict[str, Any]:
-        saved = plant.sim.plant_seconds
-        reached = np.concatenate([plant(b.predict(targets[i:i + 100]))
-                                  for i in range(0, len(targets), 100)])
-        plant.sim.plant_seconds = saved
-        errors = np.linalg.norm(reached - targets, axis=1)
-        errors[~np.isfinite(errors)] = np.inf
-        last.update(reached=reached, errors=errors)
-        return {"errors": errors, "inside": float(np.mean(b.inside(targets))),
-                "within_2cm": float(np.mean(errors <= 0.02)),
-                "within_1cm": float(np.mean(errors <= 0.01))}
-
-    result = run_babbling(babbler, plant, a.episodes, evaluate, folder, progress=a.progress)
-    folder.skill(babbler)
-    final, timing = result["final"], result["timing"]
-    fig = figure(os.path.join(a.out, "push.png"), plant, targets, last["reached"],
-                 last["errors"], babbler.prototypes, x0)
-    summary = {
-        "task": "pusher-push", "seed": a.seed, "episodes": babbler.episode,
-        "median": final["median"], "mean": final["mean"], "p25": final["p25"],
-        "p75": final["p75"], "max": final["max"], "inside": final["inside"],
-        "within_2cm": final["within_2cm"], "within_1cm": final["within_1cm"],
-        "prototypes": len(babbler.prototypes), "targets": len(targets),
-        "demonstration_push_m": float(np.linalg.norm(x0 - plant.object_start())),
-        "seconds": time.perf_counter() - started, "babbling_seconds": timing["seconds"],
-        "time_per_episode": timing["time_per_episode"],
-        "plant_per_episode": timing["plant_per_episode"], "plant_share": timing["plant_share"],
-        "figure": fig, "units": "m, s",
-    }
-    folder.summary(summary)
-    print(f"{a.out}: median {summary['median'] * 100:.2f} cm, mean {summary['mean'] * 100:.2f} cm, "
-          f"{summary['within_2cm'] * 100:.0f} % within 2 cm, {summary['inside'] * 100:.0f} % inside "
-          f"after {summary['episodes']} episodes, {summary['time_per_episode'] * 1e3:.1f} ms/episode "
-          f"({summary['plant_share'] * 100:.0f} % plant)")
-    return summary
+                         bounds=plant.action_bounds(), learner=learner, seed=a.seed)
+    summary = sb.run_folder(babbler, plant, a.out, {"grid": targets}, episodes=a.episodes,
+                            eval_every=a.eval_every, name="pusher-push", task=plain(task),
+                            resume=a.resume, force=a.force, progress=a.progress)
+    # The final skill once more, in chunks of 100 rollouts, for the figure and the shares.
+    reached = np.concatenate([plant(babbler.predict(targets[i:i + 100]))
+                              for i in range(0, len(targets), 100)])
+    errors = np.linalg.norm(reached - targets, axis=1)
+    errors[~np.isfinite(errors)] = np.inf
+    fig = figure(os.path.join(a.out, "push.png"), plant, targets, reached, errors,
+                 babbler.prototypes, x0)
+    row = results(a.out, summary, inside=float(np.mean(babbler.inside(targets))),
+                  within_2cm=float(np.mean(errors <= 0.02)),
+                  within_1cm=float(np.mean(errors <= 0.01)), targets=len(targets),
+                  demonstration_push_m=float(np.linalg.norm(x0 - plant.object_start())),
+                  figure=fig, seconds=time.perf_counter() - started)
+    print(f"{a.out}: median {row['median'] * 100:.2f} cm, mean {row['mean'] * 100:.2f} cm, "
+          f"{row['within_2cm'] * 100:.0f} % within 2 cm, {row['inside'] * 100:.0f} % inside "
+          f"after {row['episodes']} episodes, {row['time_per_episode'] * 1e3:.1f} ms/episode "
+          f"({row['plant_share'] * 100:.0f} % plant)")
+    return row
 
 
 if __name__ == "__main__":

@@ -6,8 +6,9 @@ The action is a goal posture (7 joint angles) executed by a PD controller until 
 settles; the outcome is the 3-D position of body ``tips_arm``. The test set is a 5 cm grid
 inside the region the arm reaches around the demonstration (see
 :func:`skill_babbling.mujoco.reach_test_set`); every evaluation executes the predicted
-postures in the simulator. Writes settings.json, episodes.jsonl, evaluations.jsonl,
-skill.json and summary.json to ``--out``.
+postures in the simulator. Writes the CLI's run folder to ``--out`` (settings.json,
+episodes.jsonl with the evaluations, checkpoint.json, skill.json, summary.json; ``--resume``
+continues it) and the example's own measures to results.json.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from typing import Any, Dict, Optional, Sequence
 import numpy as np
 
 import skill_babbling as sb
-from skill_babbling.examples import RunFolder, run_babbling
+from skill_babbling.examples import plain, results
 from skill_babbling.mujoco import PusherReach, reach_demonstration, reach_test_set
 
 # Chosen on 1000-episode runs of seed 1 (median / mean test error at episode 1000): the
@@ -55,6 +56,9 @@ def main(argv: Optional[Sequence[str]] = None) -> Dict[str, Any]:
                    help="ELM input weights from U[-a, a] (targets in m)")
     p.add_argument("--spacing", type=float, default=DEFAULTS["spacing"], help="test grid, m")
     p.add_argument("--backend", default=DEFAULTS["backend"], choices=["rollout", "python"])
+    p.add_argument("--eval-every", type=int, default=100, help="episodes between evaluations")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out")
+    p.add_argument("--force", action="store_true", help="overwrite a finished run in --out")
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None)
     a = p.parse_args(argv)
 
@@ -64,12 +68,9 @@ def main(argv: Optional[Sequence[str]] = None) -> Dict[str, Any]:
     x0 = plant(y0[None])[0]
     test = reach_test_set(plant, spacing=a.spacing)
     targets = test["targets"]
-    settings = {
+    task = {
         "task": "pusher-reach", "model": "gymnasium Pusher-v5 (pusher_v5.xml)",
-        "episodes": a.episodes, "seed": a.seed, "rollouts": a.rollouts, "gamma": a.gamma,
-        "sigma_act": a.sigma_act, "sigma_task": a.sigma_task, "learner": a.learner,
-        "hidden": a.hidden, "input_range": a.input_range, "bounds": plant.bounds, "demonstration": y0,
-        "demonstration_outcome": x0,
+        "hidden": a.hidden, "input_range": a.input_range, "demonstration_outcome": x0,
         "plant": {"kp": plant.sim.kp, "kd": plant.sim.kd, "tol_rad_s": plant.tol,
                   "max_time_s": plant.max_time, "contacts": False, "backend": a.backend,
                   "start": plant.start},
@@ -78,37 +79,18 @@ def main(argv: Optional[Sequence[str]] = None) -> Dict[str, Any]:
                              "and >= 5 cm above the table", "spacing": a.spacing,
                      "targets": len(targets)},
     }
-    folder = RunFolder(a.out)
-    folder.settings(settings)
     babbler = sb.Babbler(y0, x0, rollouts=a.rollouts, gamma=a.gamma, sigma_act=a.sigma_act,
                          sigma_task=a.sigma_task, bounds=plant.bounds,
                          learner=learner_of(a.learner, a.hidden, a.input_range), seed=a.seed)
-
-    def evaluate(b) -> Dict[str, Any]:
-        saved = plant.sim.plant_seconds
-        reached = plant(b.predict(targets))
-        plant.sim.plant_seconds = saved  # evaluation is not babbling time
-        return {"errors": np.linalg.norm(reached - targets, axis=1),
-                "inside": float(np.mean(b.inside(targets)))}
-
-    result = run_babbling(babbler, plant, a.episodes, evaluate, folder, progress=a.progress)
-    folder.skill(babbler)
-    final, timing = result["final"], result["timing"]
-    summary = {
-        "task": "pusher-reach", "seed": a.seed, "episodes": babbler.episode,
-        "median": final["median"], "mean": final["mean"], "p25": final["p25"],
-        "p75": final["p75"], "max": final["max"], "inside": final["inside"],
-        "prototypes": len(babbler.prototypes), "targets": len(targets),
-        "seconds": time.perf_counter() - started, "babbling_seconds": timing["seconds"],
-        "time_per_episode": timing["time_per_episode"],
-        "plant_per_episode": timing["plant_per_episode"], "plant_share": timing["plant_share"],
-        "units": "m, s",
-    }
-    folder.summary(summary)
-    print(f"{a.out}: median {summary['median'] * 100:.2f} cm, mean {summary['mean'] * 100:.2f} cm "
-          f"after {summary['episodes']} episodes, {summary['time_per_episode'] * 1e3:.1f} ms/episode "
-          f"({summary['plant_share'] * 100:.0f} % plant)")
-    return summary
+    summary = sb.run_folder(babbler, plant, a.out, {"grid": targets}, episodes=a.episodes,
+                            eval_every=a.eval_every, name="pusher-reach", task=plain(task),
+                            resume=a.resume, force=a.force, progress=a.progress)
+    row = results(a.out, summary, inside=float(np.mean(babbler.inside(targets))),
+                  targets=len(targets), seconds=time.perf_counter() - started)
+    print(f"{a.out}: median {row['median'] * 100:.2f} cm, mean {row['mean'] * 100:.2f} cm "
+          f"after {row['episodes']} episodes, {row['time_per_episode'] * 1e3:.1f} ms/episode "
+          f"({row['plant_share'] * 100:.0f} % plant)")
+    return row
 
 
 if __name__ == "__main__":
