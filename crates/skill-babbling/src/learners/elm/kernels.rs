@@ -1,8 +1,15 @@
 //! The ELM's numeric kernels: a dot product, the sigmoid of the hidden layer (with its
-//! exponential), and the clearing of the vector registers' upper halves after faer's kernels.
+//! exponential), the two passes of the batch RLS update over `P` (`U = α P X` and the
+//! symmetric rank-R downdate of `P`), and the clearing of the vector registers' upper halves
+//! after wide kernels.
 //!
 //! All of the learner's `unsafe` code is here: calls of functions compiled for AVX-512, AVX2 or
-//! AVX, each behind a run-time check that the CPU has the feature.
+//! AVX, each behind a run-time check that the CPU has the feature, and the AVX-512 kernels'
+//! pointer arithmetic.
+
+use faer::linalg::matmul::matmul;
+use faer::linalg::matmul::triangular::{self, BlockStructure};
+use faer::{Accum, MatMut, MatRef, Par};
 
 /// Dot product with four independent sums: a single running sum is bound by the latency of
 /// the additions (about 4× slower at H = 250).
@@ -22,6 +29,129 @@ pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
         }
     }
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// `out[j] = dot(x_j, y)` for the columns `x_j` of the column-major `len(y) × out.len()`
+/// matrix `x`: the same bits as [`dot`] per column, several columns at a time.
+///
+/// A single [`dot`] waits on its additions' latency (4 sums, 62 dependent steps at H = 250:
+/// 71 ns); eight interleaved ones fill the pipeline. Used for the predictions' read-out and
+/// the RLS recursion's `v_jᵀ h_k`.
+pub(super) fn multi_dot(x: &[f64], y: &[f64], out: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports AVX-512F, checked just above.
+            return unsafe { multi_dot_avx512(x, y, out) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { multi_dot_avx2(x, y, out) };
+        }
+    }
+    multi_dot_loop(x, y, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn multi_dot_avx512(x: &[f64], y: &[f64], out: &mut [f64]) {
+    multi_dot_loop(x, y, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn multi_dot_avx2(x: &[f64], y: &[f64], out: &mut [f64]) {
+    multi_dot_loop(x, y, out)
+}
+
+#[inline(always)]
+fn multi_dot_loop(x: &[f64], y: &[f64], out: &mut [f64]) {
+    let n = y.len();
+    assert_eq!(x.len(), n * out.len());
+    let mut j = 0;
+    while j < out.len() {
+        match out.len() - j {
+            1 => dots::<1>(&x[j * n..], y, &mut out[j..]),
+            2 | 3 => dots::<2>(&x[j * n..], y, &mut out[j..]),
+            4..=7 => dots::<4>(&x[j * n..], y, &mut out[j..]),
+            _ => dots::<8>(&x[j * n..], y, &mut out[j..]),
+        }
+        j += match out.len() - j {
+            1 => 1,
+            2 | 3 => 2,
+            4..=7 => 4,
+            _ => 8,
+        };
+    }
+}
+
+/// `K` of [`multi_dot`]'s columns, each summed exactly as [`dot`] sums.
+#[inline(always)]
+fn dots<const K: usize>(x: &[f64], y: &[f64], out: &mut [f64]) {
+    let n = y.len();
+    let cols: [&[f64]; K] = std::array::from_fn(|c| &x[c * n..(c + 1) * n]);
+    let mut acc = [[0.0; 4]; K];
+    let body = n - n % 4;
+    for t in (0..body).step_by(4) {
+        let yt: &[f64; 4] = y[t..t + 4].try_into().expect("4 values");
+        for (a, col) in acc.iter_mut().zip(&cols) {
+            let xt: &[f64; 4] = col[t..t + 4].try_into().expect("4 values");
+            for i in 0..4 {
+                a[i] += xt[i] * yt[i];
+            }
+        }
+    }
+    for ((o, a), col) in out.iter_mut().zip(&acc).zip(&cols) {
+        let tail: f64 = col[body..].iter().zip(&y[body..]).map(|(x, y)| x * y).sum();
+        *o = (a[0] + a[1]) + (a[2] + a[3]) + tail;
+    }
+}
+
+/// `v ← v · scale − Σ_j f_j x_j` for the columns `x_j` of the column-major
+/// `len(v) × f.len()` matrix `x`, element by element in the order written (multiply, then
+/// one subtraction of `f_j x_j` per column in ascending `j`): the bits of a scaling followed by
+/// one axpy per column, in one pass and with the CPU's widest vectors.
+pub(super) fn scale_sub_columns(v: &mut [f64], scale: f64, x: &[f64], f: &[f64]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports AVX-512F, checked just above.
+            return unsafe { scale_sub_avx512(v, scale, x, f) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { scale_sub_avx2(v, scale, x, f) };
+        }
+    }
+    scale_sub_loop(v, scale, x, f)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn scale_sub_avx512(v: &mut [f64], scale: f64, x: &[f64], f: &[f64]) {
+    scale_sub_loop(v, scale, x, f)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn scale_sub_avx2(v: &mut [f64], scale: f64, x: &[f64], f: &[f64]) {
+    scale_sub_loop(v, scale, x, f)
+}
+
+#[inline(always)]
+fn scale_sub_loop(v: &mut [f64], scale: f64, x: &[f64], f: &[f64]) {
+    let n = v.len();
+    assert_eq!(x.len(), n * f.len());
+    // Blocks of 32 rows stay in registers while every column is subtracted.
+    const B: usize = 32;
+    for (b, vb) in v.chunks_mut(B).enumerate() {
+        let r0 = b * B;
+        vb.iter_mut().for_each(|a| *a *= scale);
+        for (j, fj) in f.iter().enumerate() {
+            let xb = &x[j * n + r0..j * n + r0 + vb.len()];
+            vb.iter_mut().zip(xb).for_each(|(a, xv)| *a -= fj * xv);
+        }
+    }
 }
 
 /// `σ(a) = 1 / (1 + e^{−a})` in place.
@@ -102,6 +232,320 @@ fn exp_bounded(x: f64) -> f64 {
     p * scale
 }
 
+/// `U = α P X` for the symmetric H × H matrix `P` and the H × R matrix `X` (all column-major),
+/// the first pass of the batch RLS update over `P`.
+///
+/// Every entry is `α · (Σ_k P_ik X_kj)` with the sum a chain of fused multiply-adds in
+/// ascending `k`: the same bits as faer's product at the default size, which this replaces
+/// with AVX-512 only because it is faster there: at H = 250, R = 10, medians of 301 samples
+/// on this project's AVX-512 machine, 18.6-19.0 µs against faer's 19.5-20.1 µs (faer is
+/// then at the machine's measured multiply-add peak of about 52-62 GFLOP/s on one core).
+pub(super) fn symmetric_times(u: &mut [f64], p: &[f64], x: &[f64], h: usize, r: usize, alpha: f64) {
+    assert!(p.len() == h * h && x.len() == h * r && u.len() == h * r);
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the CPU supports AVX-512F (checked just above) and the slices have the
+        // lengths the kernel reads and writes (asserted above).
+        return unsafe { avx512::symmetric_times(u, p, x, h, r, alpha) };
+    }
+    matmul(
+        MatMut::from_column_major_slice_mut(u, h, r),
+        Accum::Replace,
+        MatRef::from_column_major_slice(p, h, h),
+        MatRef::from_column_major_slice(x, h, r),
+        alpha,
+        Par::Seq,
+    );
+}
+
+/// `P ← P + α Z Zᵀ` for the symmetric H × H matrix `P` and the H × R matrix `Z` (column-major):
+/// the lower triangle is computed, the upper one is its mirror, so `P` stays exactly
+/// symmetric whatever the rounding.
+///
+/// Every lower entry is `P_ij + α · (Σ_k Z_ik Z_jk)` with the sum a chain of fused
+/// multiply-adds in ascending `k`, the same bits as faer's full product. With AVX-512 one pass
+/// computes 8 × 8 tiles of the lower triangle and stores each tile and its transpose, so that
+/// only half the products are formed and the mirror costs no pass of its own; elsewhere faer's
+/// lower-triangular product is followed by a copy into the upper triangle. Measured at
+/// H = 250, R = 10 (medians, AVX-512): this kernel 19.5 µs; faer's lower-triangular product
+/// 15.1 µs plus the scalar mirror 16.0 µs; faer's full product (both triangles, symmetric only
+/// as long as its kernels happen to sum (i, j) and (j, i) alike) 21.0 µs.
+pub(super) fn symmetric_rank_update(p: &mut [f64], z: &[f64], h: usize, r: usize, alpha: f64) {
+    assert!(p.len() == h * h && z.len() == h * r);
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the CPU supports AVX-512F (checked just above) and the slices have the
+        // lengths the kernel reads and writes (asserted above).
+        return unsafe { avx512::symmetric_rank_update(p, z, h, r, alpha) };
+    }
+    let zm = MatRef::from_column_major_slice(z, h, r);
+    triangular::matmul(
+        MatMut::from_column_major_slice_mut(p, h, h),
+        BlockStructure::TriangularLower,
+        Accum::Add,
+        zm,
+        BlockStructure::Rectangular,
+        zm.transpose(),
+        BlockStructure::Rectangular,
+        alpha,
+        Par::Seq,
+    );
+    mirror_lower(p, h);
+}
+
+/// Copies the strict lower triangle of the column-major H × H matrix `p` onto the upper one.
+fn mirror_lower(p: &mut [f64], h: usize) {
+    for j in 0..h {
+        for i in j + 1..h {
+            p[j + i * h] = p[i + j * h];
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    use std::arch::x86_64::*;
+
+    /// The first `n` (≤ 8) lanes.
+    #[inline]
+    fn lanes(n: usize) -> __mmask8 {
+        if n >= 8 {
+            0xFF
+        } else {
+            ((1u16 << n) - 1) as __mmask8
+        }
+    }
+
+    /// Row tiles of 16 (two vectors) by column panels of at most `PANEL` columns: 2 · PANEL
+    /// accumulators stay in registers (32 on AVX-512) and every element of `P` is loaded once
+    /// per panel.
+    const PANEL: usize = 12;
+
+    /// See [`super::symmetric_times`].
+    ///
+    /// # Safety
+    ///
+    /// The CPU must support AVX-512F; `p.len() == h²`, `x.len() == u.len() == h · r`.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn symmetric_times(
+        u: &mut [f64],
+        p: &[f64],
+        x: &[f64],
+        h: usize,
+        r: usize,
+        alpha: f64,
+    ) {
+        let mut c0 = 0;
+        while c0 < r {
+            let nc = (r - c0).min(PANEL);
+            let (u, x) = (u[c0 * h..].as_mut_ptr(), x[c0 * h..].as_ptr());
+            // SAFETY: columns c0..c0 + nc of `u` and `x` exist (nc ≤ r − c0), and the caller
+            // guarantees the CPU feature and the length of `p`.
+            unsafe {
+                match nc {
+                    1 => panel::<1>(u, p.as_ptr(), x, h, alpha),
+                    2 => panel::<2>(u, p.as_ptr(), x, h, alpha),
+                    3 => panel::<3>(u, p.as_ptr(), x, h, alpha),
+                    4 => panel::<4>(u, p.as_ptr(), x, h, alpha),
+                    5 => panel::<5>(u, p.as_ptr(), x, h, alpha),
+                    6 => panel::<6>(u, p.as_ptr(), x, h, alpha),
+                    7 => panel::<7>(u, p.as_ptr(), x, h, alpha),
+                    8 => panel::<8>(u, p.as_ptr(), x, h, alpha),
+                    9 => panel::<9>(u, p.as_ptr(), x, h, alpha),
+                    10 => panel::<10>(u, p.as_ptr(), x, h, alpha),
+                    11 => panel::<11>(u, p.as_ptr(), x, h, alpha),
+                    _ => panel::<PANEL>(u, p.as_ptr(), x, h, alpha),
+                }
+            }
+            c0 += nc;
+        }
+    }
+
+    /// `U[:, ..NC] = α P X[:, ..NC]`.
+    ///
+    /// # Safety
+    ///
+    /// AVX-512F; `p` points at h² values, `x` and `u` at NC columns of h values.
+    #[target_feature(enable = "avx512f")]
+    unsafe fn panel<const NC: usize>(
+        u: *mut f64,
+        p: *const f64,
+        x: *const f64,
+        h: usize,
+        alpha: f64,
+    ) {
+        // SAFETY (whole body): every access is a masked load or store whose enabled lanes are
+        // rows < h of a column < h (of `p`) or < NC (of `x`, `u`); disabled lanes touch no
+        // memory, and their addresses are formed with `wrapping_add` so that none is computed
+        // out of bounds.
+        #[allow(unused_unsafe)]
+        unsafe {
+            let va = _mm512_set1_pd(alpha);
+            let mut i0 = 0;
+            while i0 < h {
+                let m0 = lanes(h - i0);
+                let m1 = lanes((h - i0).saturating_sub(8));
+                let mut acc0 = [_mm512_setzero_pd(); NC];
+                let mut acc1 = [_mm512_setzero_pd(); NC];
+                for k in 0..h {
+                    let col = p.wrapping_add(i0 + k * h);
+                    let a0 = _mm512_maskz_loadu_pd(m0, col);
+                    let a1 = _mm512_maskz_loadu_pd(m1, col.wrapping_add(8));
+                    for c in 0..NC {
+                        let b = _mm512_set1_pd(*x.add(k + c * h));
+                        acc0[c] = _mm512_fmadd_pd(a0, b, acc0[c]);
+                        acc1[c] = _mm512_fmadd_pd(a1, b, acc1[c]);
+                    }
+                }
+                for c in 0..NC {
+                    let out = u.wrapping_add(i0 + c * h);
+                    _mm512_mask_storeu_pd(out, m0, _mm512_mul_pd(va, acc0[c]));
+                    _mm512_mask_storeu_pd(out.wrapping_add(8), m1, _mm512_mul_pd(va, acc1[c]));
+                }
+                i0 += 16;
+            }
+        }
+    }
+
+    /// See [`super::symmetric_rank_update`].
+    ///
+    /// Tiles of 16 rows by 8 columns, each of the 16 accumulators a chain of R dependent
+    /// fused multiply-adds (the order that gives faer's bits); two 8 × 8 tiles share the
+    /// broadcasts of `Z`'s rows. The kernel is bound by the multiply-adds, the `P + α · sum`
+    /// and the transposes' shuffles, which share two execution ports: 8 × 8 tiles alone took
+    /// the same time (19.7 µs at H = 250, R = 10).
+    ///
+    /// # Safety
+    ///
+    /// The CPU must support AVX-512F; `p.len() == h²`, `z.len() == h · r`.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn symmetric_rank_update(
+        p: &mut [f64],
+        z: &[f64],
+        h: usize,
+        r: usize,
+        alpha: f64,
+    ) {
+        let (pp, zp) = (p.as_mut_ptr(), z.as_ptr());
+        // SAFETY (whole body): loads of `z` are masked to rows < h (or read row
+        // min(j, h − 1) < h) of columns < r; loads and stores of `p` are masked to rows and
+        // columns < h. Disabled lanes touch no memory; their addresses use `wrapping_add`.
+        #[allow(unused_unsafe)]
+        unsafe {
+            let va = _mm512_set1_pd(alpha);
+            let mut j0 = 0;
+            while j0 < h {
+                let wj = (h - j0).min(8);
+                let mj = lanes(wj);
+                // Columns past the matrix repeat its last one: their sums are computed but
+                // never stored, and the inner loop needs no branch.
+                let jc: [usize; 8] = std::array::from_fn(|c| (j0 + c).min(h - 1));
+                let mut i0 = j0;
+                while i0 < h {
+                    let wi0 = (h - i0).min(8);
+                    let wi1 = (h - i0).saturating_sub(8).min(8);
+                    let (m0, m1) = (lanes(wi0), lanes(wi1));
+                    let mut acc0 = [_mm512_setzero_pd(); 8];
+                    let mut acc1 = [_mm512_setzero_pd(); 8];
+                    for k in 0..r {
+                        let zk = zp.add(k * h);
+                        let a0 = _mm512_maskz_loadu_pd(m0, zk.wrapping_add(i0));
+                        let a1 = _mm512_maskz_loadu_pd(m1, zk.wrapping_add(i0 + 8));
+                        for c in 0..8 {
+                            let b = _mm512_set1_pd(*zk.add(jc[c]));
+                            acc0[c] = _mm512_fmadd_pd(a0, b, acc0[c]);
+                            acc1[c] = _mm512_fmadd_pd(a1, b, acc1[c]);
+                        }
+                    }
+                    store_tile(pp, h, i0, j0, wi0, wj, m0, mj, va, &acc0);
+                    if wi1 > 0 {
+                        store_tile(pp, h, i0 + 8, j0, wi1, wj, m1, mj, va, &acc1);
+                    }
+                    i0 += 16;
+                }
+                j0 += 8;
+            }
+        }
+    }
+
+    /// Stores `P + α · acc` into the 8 × 8 tile at rows `i0..i0 + wi`, columns `j0..j0 + wj`
+    /// of the lower triangle, and its transpose into the mirrored tile of the upper one.
+    ///
+    /// # Safety
+    ///
+    /// AVX-512F; `pp` points at the h² values of `P`, `i0 ≥ j0`, `i0 + wi ≤ h`, `j0 + wj ≤ h`,
+    /// and `mi`, `mj` are the first `wi`, `wj` lanes.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn store_tile(
+        pp: *mut f64,
+        h: usize,
+        i0: usize,
+        j0: usize,
+        wi: usize,
+        wj: usize,
+        mi: __mmask8,
+        mj: __mmask8,
+        va: __m512d,
+        acc: &[__m512d; 8],
+    ) {
+        // SAFETY (whole body): every load and store is masked to rows and columns < h (by the
+        // caller's bounds); addresses use `wrapping_add`.
+        #[allow(unused_unsafe)]
+        unsafe {
+            // t[c]: rows i0.. of column j0 + c, updated (as faer: P + α · sum).
+            let mut t = [_mm512_setzero_pd(); 8];
+            for c in 0..wj {
+                let at = pp.wrapping_add(i0 + (j0 + c) * h);
+                let old = _mm512_maskz_loadu_pd(mi, at);
+                t[c] = _mm512_add_pd(old, _mm512_mul_pd(va, acc[c]));
+                _mm512_mask_storeu_pd(at, mi, t[c]);
+            }
+            // Transpose: s[q] holds row i0 + q of the tile, i.e. (by symmetry) rows j0.. of
+            // column i0 + q. (Storing the first stage's 128-bit lanes directly, without the
+            // two further shuffle stages, was measured slower: 21.8 µs against 19.7 µs.)
+            // Index vectors of the second and third stages:
+            let pairs_lo = _mm512_set_epi64(13, 12, 5, 4, 9, 8, 1, 0);
+            let pairs_hi = _mm512_set_epi64(15, 14, 7, 6, 11, 10, 3, 2);
+            let quads_lo = _mm512_set_epi64(11, 10, 9, 8, 3, 2, 1, 0);
+            let quads_hi = _mm512_set_epi64(15, 14, 13, 12, 7, 6, 5, 4);
+            let u0 = _mm512_unpacklo_pd(t[0], t[1]);
+            let u1 = _mm512_unpackhi_pd(t[0], t[1]);
+            let u2 = _mm512_unpacklo_pd(t[2], t[3]);
+            let u3 = _mm512_unpackhi_pd(t[2], t[3]);
+            let u4 = _mm512_unpacklo_pd(t[4], t[5]);
+            let u5 = _mm512_unpackhi_pd(t[4], t[5]);
+            let u6 = _mm512_unpacklo_pd(t[6], t[7]);
+            let u7 = _mm512_unpackhi_pd(t[6], t[7]);
+            let v0 = _mm512_permutex2var_pd(u0, pairs_lo, u2);
+            let v1 = _mm512_permutex2var_pd(u1, pairs_lo, u3);
+            let v2 = _mm512_permutex2var_pd(u0, pairs_hi, u2);
+            let v3 = _mm512_permutex2var_pd(u1, pairs_hi, u3);
+            let v4 = _mm512_permutex2var_pd(u4, pairs_lo, u6);
+            let v5 = _mm512_permutex2var_pd(u5, pairs_lo, u7);
+            let v6 = _mm512_permutex2var_pd(u4, pairs_hi, u6);
+            let v7 = _mm512_permutex2var_pd(u5, pairs_hi, u7);
+            let s = [
+                _mm512_permutex2var_pd(v0, quads_lo, v4),
+                _mm512_permutex2var_pd(v1, quads_lo, v5),
+                _mm512_permutex2var_pd(v2, quads_lo, v6),
+                _mm512_permutex2var_pd(v3, quads_lo, v7),
+                _mm512_permutex2var_pd(v0, quads_hi, v4),
+                _mm512_permutex2var_pd(v1, quads_hi, v5),
+                _mm512_permutex2var_pd(v2, quads_hi, v6),
+                _mm512_permutex2var_pd(v3, quads_hi, v7),
+            ];
+            for (q, sq) in s.iter().enumerate().take(wi) {
+                // On the diagonal tile only the strict upper part is the mirror; its lower
+                // part was stored above.
+                let m = if i0 == j0 { mj & lanes(q) } else { mj };
+                _mm512_mask_storeu_pd(pp.wrapping_add(j0 + (i0 + q) * h), m, *sq);
+            }
+        }
+    }
+}
+
 /// Clears the upper halves of the vector registers after faer's wide kernels.
 ///
 /// Measured on this project's AVX-512 machine: after an RLS update, ordinary (SSE-encoded)
@@ -136,6 +580,103 @@ unsafe fn zero_upper() {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Both passes over `P` compute exactly the sums as specified (chains of fused
+    /// multiply-adds in ascending order), at sizes with and without partial tiles, the rank
+    /// update leaves `P` exactly symmetric, and at the learner's default size (H = 250,
+    /// R = 10) the bits are faer's (faer's small-matrix paths sum in other orders).
+    #[test]
+    fn p_kernels_sum_in_order_and_match_faer() {
+        let mut seed = 1u64;
+        let mut next = move || {
+            // A small LCG: values in [−1, 1) with all mantissa bits in use.
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        };
+        // Without AVX-512 the passes are faer's, whose small-matrix paths sum in other orders.
+        #[cfg(target_arch = "x86_64")]
+        let exact = std::arch::is_x86_feature_detected!("avx512f");
+        #[cfg(not(target_arch = "x86_64"))]
+        let exact = false;
+        let close = |a: f64, b: f64| {
+            if exact {
+                a.to_bits() == b.to_bits()
+            } else {
+                (a - b).abs() <= 1e-13 * (1.0 + b.abs())
+            }
+        };
+        let same = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| close(*x, *y));
+        for h in [1, 2, 7, 8, 9, 15, 16, 17, 24, 33, 250] {
+            for r in [1, 3, 10, 13] {
+                let mut p = vec![0.0; h * h];
+                for j in 0..h {
+                    for i in j..h {
+                        let v = next();
+                        p[i + j * h] = v;
+                        p[j + i * h] = v;
+                    }
+                }
+                let z: Vec<f64> = (0..h * r).map(|_| next()).collect();
+                let alpha = -0.37;
+
+                let mut u = vec![f64::NAN; h * r];
+                symmetric_times(&mut u, &p, &z, h, r, alpha);
+                let mut want_u = vec![0.0; h * r];
+                for c in 0..r {
+                    for i in 0..h {
+                        let s = (0..h).fold(0.0, |s, k| p[i + k * h].mul_add(z[k + c * h], s));
+                        want_u[i + c * h] = alpha * s;
+                    }
+                }
+                assert!(same(&u, &want_u), "P X at h = {h}, r = {r}");
+
+                let mut want_p = p.clone();
+                for j in 0..h {
+                    for i in 0..h {
+                        let s = (0..r).fold(0.0, |s, k| z[i + k * h].mul_add(z[j + k * h], s));
+                        want_p[i + j * h] = p[i + j * h] + alpha * s;
+                    }
+                }
+                let mut q = p.clone();
+                symmetric_rank_update(&mut q, &z, h, r, alpha);
+                for j in 0..h {
+                    for i in j..h {
+                        assert!(
+                            close(q[i + j * h], want_p[i + j * h]),
+                            "P + α Z Zᵀ at ({i}, {j}), h = {h}, r = {r}"
+                        );
+                        assert_eq!(q[i + j * h].to_bits(), q[j + i * h].to_bits());
+                    }
+                }
+
+                if exact && (h, r) == (250, 10) {
+                    let mut faer_u = vec![0.0; h * r];
+                    matmul(
+                        MatMut::from_column_major_slice_mut(&mut faer_u, h, r),
+                        Accum::Replace,
+                        MatRef::from_column_major_slice(&p, h, h),
+                        MatRef::from_column_major_slice(&z, h, r),
+                        alpha,
+                        Par::Seq,
+                    );
+                    assert!(same(&u, &faer_u), "faer's P X");
+                    let mut faer_p = p.clone();
+                    let zm = MatRef::from_column_major_slice(&z, h, r);
+                    matmul(
+                        MatMut::from_column_major_slice_mut(&mut faer_p, h, h),
+                        Accum::Add,
+                        zm,
+                        zm.transpose(),
+                        alpha,
+                        Par::Seq,
+                    );
+                    assert!(same(&q, &faer_p), "faer's P + α Z Zᵀ");
+                }
+            }
+        }
+    }
 
     #[test]
     fn sigmoid_matches_the_library_exp() {

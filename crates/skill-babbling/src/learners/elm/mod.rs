@@ -2,17 +2,18 @@
 //!
 //! `y(x) = W_outᵀ σ(W_inp s(x) + b)`: random fixed input weights, a sigmoid hidden layer of H
 //! neurons and a linear read-out learned by RLS. The inverse correlation matrix `P` is stored
-//! as `c · P̂`: the scalar absorbs the forgetting factor without a pass over the matrix. Every
-//! update of `P̂` subtracts `Σ_k s_k s_kᵀ` with products `s_ik s_jk` that are the same for
-//! `(i, j)` and `(j, i)`, so `P` stays exactly symmetric without a symmetrising pass (a
-//! triangle-only update was measured 2.5× slower, because `P H` then needs two triangular products).
+//! as `c · P̂`: the scalar absorbs the forgetting factor without a pass over the matrix. `P̂` is
+//! stored in full, so that `P H` is one ordinary product (a triangle-only storage was measured
+//! 2.5× slower, because `P H` then needs two triangular products), but the batch update's
+//! rank-R downdate computes only the lower triangle and writes each of its tiles mirrored in
+//! the same pass, so `P` stays exactly symmetric whatever the rounding.
 
 mod kernels;
 mod rls;
 
 use crate::core::{BabbleRng, Check, InverseModel, Learner, Samples, Valid};
 use crate::error::{Error, Result, check};
-use kernels::{clear_upper_simd_state, dot, sigmoid_in_place};
+use kernels::{clear_upper_simd_state, multi_dot, sigmoid_in_place};
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
@@ -32,7 +33,8 @@ pub enum RlsRule {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum RlsUpdate {
-    /// All samples at once: two H×H×R products and an R×R recurrence (faster).
+    /// All samples at once: one H×H×R product, an R×R recurrence and a symmetric rank-R
+    /// downdate of one triangle of `P` (faster).
     #[default]
     Batch,
     /// One rank-one update per sample, as in the Appendix.
@@ -138,6 +140,36 @@ pub struct Elm {
     p: Vec<f64>,
     p_scale: f64,
     samples_seen: u64,
+    /// Work buffers of the updates; not part of the model's state, so neither saved nor read
+    /// back (a resumed model grows them again in its first episode).
+    #[serde(skip)]
+    scratch: Scratch,
+}
+
+/// The updates' work buffers, kept between episodes so that learning allocates nothing once
+/// the first episode has sized them.
+#[derive(Clone, Debug, Default)]
+struct Scratch {
+    /// H × R, column-major: the hidden activations of an episode's samples.
+    hm: Vec<f64>,
+    /// H × R: `P H`, turned in place into the vectors `v_k` and then `Z`.
+    v: Vec<f64>,
+    /// R × N: the residuals.
+    e: Vec<f64>,
+    /// R: the gains `β_k`.
+    beta: Vec<f64>,
+    /// R: the read-out steps `ω_k β_k`.
+    step: Vec<f64>,
+    /// R: one step's `v_jᵀ h_k`.
+    dots: Vec<f64>,
+    /// R: one step's `λ^{-(k-j)} β_j v_jᵀ h_k`.
+    gains: Vec<f64>,
+    /// H: one sample's hidden activations (sequential rule).
+    hv: Vec<f64>,
+    /// H: `P̂ h` (sequential rule).
+    u: Vec<f64>,
+    /// N: one sample's residual (sequential rule).
+    resid: Vec<f64>,
 }
 
 impl Learner for Valid<ElmParams> {
@@ -199,6 +231,7 @@ impl Elm {
             p: vec![0.0; h * h],
             p_scale: 1.0,
             samples_seen: 1,
+            scratch: Scratch::default(),
         };
         let mut hv = vec![0.0; h];
         elm.hidden_into(x1, &mut hv);
@@ -303,16 +336,20 @@ impl InverseModel for Elm {
     fn predict_into(&self, x: &[f64], y: &mut [f64]) {
         let h = self.params.hidden;
         let mut buf = [0.0; 512];
-        let mut heap;
-        let hv: &mut [f64] = if h <= buf.len() {
-            &mut buf[..h]
+        if h <= buf.len() {
+            self.hidden_into(x, &mut buf[..h]);
+            multi_dot(&self.w_out, &buf[..h], y);
         } else {
-            heap = vec![0.0; h];
-            &mut heap
-        };
-        self.hidden_into(x, hv);
-        for (j, yj) in y.iter_mut().enumerate() {
-            *yj = dot(&self.w_out[j * h..(j + 1) * h], hv);
+            // Larger layers use one buffer per thread, so that predictions never allocate
+            // after a thread's first (`&self` cannot reach the learner's own buffers).
+            thread_local! {
+                static HIDDEN: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+            }
+            HIDDEN.with_borrow_mut(|hv| {
+                hv.resize(h, 0.0);
+                self.hidden_into(x, hv);
+                multi_dot(&self.w_out, hv, y);
+            });
         }
     }
 

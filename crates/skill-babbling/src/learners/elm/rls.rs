@@ -2,8 +2,8 @@
 //! per sample or for all samples of an episode at once. `P` is stored as `c · P̂`; see the
 //! [module docs](super).
 
-use super::kernels::dot;
-use super::{Elm, RlsRule};
+use super::kernels::{dot, multi_dot, scale_sub_columns, symmetric_rank_update, symmetric_times};
+use super::{Elm, RlsRule, Scratch};
 use crate::core::Samples;
 use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};
@@ -13,30 +13,32 @@ impl Elm {
     pub(super) fn learn_sequential(&mut self, samples: &Samples) {
         let (h, n) = (self.params.hidden, self.output_dim);
         let lambda = self.params.forgetting;
-        let mut hv = vec![0.0; h];
-        let mut u = vec![0.0; h];
-        let mut resid = vec![0.0; n];
+        let mut scratch = std::mem::take(&mut self.scratch);
+        let Scratch { hv, u, resid, .. } = &mut scratch;
+        hv.resize(h, 0.0);
+        u.resize(h, 0.0);
+        resid.resize(n, 0.0);
         for s in 0..samples.len() {
             let w = samples.weight(s);
-            self.hidden_into(samples.input(s), &mut hv);
+            self.hidden_into(samples.input(s), hv);
             // u = P̂ h; P̂ is symmetric, so column i is row i.
             for (i, ui) in u.iter_mut().enumerate() {
-                *ui = dot(&self.p[i * h..(i + 1) * h], &hv);
+                *ui = dot(&self.p[i * h..(i + 1) * h], hv);
             }
             let c = self.p_scale;
-            let q = c * dot(&hv, &u);
+            let q = c * dot(hv, u);
             let (beta, omega) = match self.params.rule {
                 RlsRule::Weighted => (w / (lambda + w * q), 1.0),
                 RlsRule::PaperLiteral => (1.0 / (lambda + q), w),
             };
             for (j, r) in resid.iter_mut().enumerate() {
                 let col = &self.w_out[j * h..(j + 1) * h];
-                *r = samples.output(s)[j] - dot(col, &hv);
+                *r = samples.output(s)[j] - dot(col, hv);
             }
             // W += ω β (P h) rᵀ with P h = c u.
             for (j, r) in resid.iter().enumerate() {
                 let f = omega * beta * c * r;
-                for (wk, uk) in self.w_out[j * h..(j + 1) * h].iter_mut().zip(&u) {
+                for (wk, uk) in self.w_out[j * h..(j + 1) * h].iter_mut().zip(u.iter()) {
                     *wk += f * uk;
                 }
             }
@@ -45,42 +47,57 @@ impl Elm {
             u.iter_mut().for_each(|v| *v *= f);
             for (j, col) in self.p.chunks_exact_mut(h).enumerate() {
                 let uj = u[j];
-                col.iter_mut().zip(&u).for_each(|(pij, ui)| *pij -= ui * uj);
+                col.iter_mut()
+                    .zip(u.iter())
+                    .for_each(|(pij, ui)| *pij -= ui * uj);
             }
             self.p_scale = c / lambda;
             self.renormalise();
         }
+        self.scratch = scratch;
     }
 
     /// All samples of an episode at once, equal to the sequential rule up to rounding.
     ///
     /// With `v_k = P_k h_k`, `P_k = λ^{-k} P_0 − Σ_{j<k} λ^{-(k-j)} β_j v_j v_jᵀ`, so every `v_k`
     /// follows from `U = P_0 H` and the earlier `v_j`: `P` is read by one product and written
-    /// by one rank-R update, and the recursion costs only O(R² H).
+    /// by one symmetric rank-R downdate (of one triangle, mirrored), and the recursion costs
+    /// only O(R² H). Nothing is allocated once the work buffers have their sizes.
     pub(super) fn learn_batch(&mut self, samples: &Samples) {
         let (h, nout, r) = (self.params.hidden, self.output_dim, samples.len());
         let lambda = self.params.forgetting;
         let c = self.p_scale;
+        let mut scratch = std::mem::take(&mut self.scratch);
+        let Scratch {
+            hm,
+            v,
+            e,
+            beta,
+            step,
+            dots,
+            gains,
+            ..
+        } = &mut scratch;
+        // Every buffer is overwritten before it is read, so stale values do not matter.
+        hm.resize(h * r, 0.0);
+        v.resize(h * r, 0.0);
+        e.resize(r * nout, 0.0);
+        beta.resize(r, 0.0);
+        step.resize(r, 0.0); // ω_k β_k: the read-out step of sample k
+        dots.resize(r, 0.0);
+        gains.resize(r, 0.0);
 
         // Column-major H × R buffers: hidden activations and, in place of U, the vectors v_k.
-        let mut hm = vec![0.0; h * r];
         for (s, col) in hm.chunks_exact_mut(h).enumerate() {
             self.hidden_into(samples.input(s), col);
         }
-        let mut v = vec![0.0; h * r];
-        {
-            let p = MatRef::from_column_major_slice(&self.p, h, h);
-            let hmat = MatRef::from_column_major_slice(&hm, h, r);
-            let mut u = MatMut::from_column_major_slice_mut(&mut v, h, r);
-            matmul(u.as_mut(), Accum::Replace, p, hmat, c, Par::Seq);
-        }
+        symmetric_times(v, &self.p, hm, h, r, c);
         // Residuals of the model before this episode, E = Y − Hᵀ W_0 (R × N, column-major);
         // row k becomes r_k, the residual sample k meets in the sequential rule.
-        let mut e = vec![0.0; r * nout];
         matmul(
-            MatMut::from_column_major_slice_mut(&mut e, r, nout),
+            MatMut::from_column_major_slice_mut(e, r, nout),
             Accum::Replace,
-            MatRef::from_column_major_slice(&hm, h, r).transpose(),
+            MatRef::from_column_major_slice(hm, h, r).transpose(),
             MatRef::from_column_major_slice(&self.w_out, h, nout),
             -1.0,
             Par::Seq,
@@ -91,27 +108,24 @@ impl Elm {
             }
         }
 
-        let mut beta = vec![0.0; r];
-        let mut step = vec![0.0; r]; // ω_k β_k: the read-out step of sample k
         let mut inv_lam = 1.0; // λ^{-k}
         for k in 0..r {
             let (done, rest) = v.split_at_mut(k * h);
             let vk = &mut rest[..h];
             let hk = &hm[k * h..(k + 1) * h];
-            if k > 0 {
-                vk.iter_mut().for_each(|x| *x *= inv_lam);
-            }
+            // v_jᵀ h_k for every earlier j, then v_k = λ^{-k} u_k − Σ_j λ^{-(k-j)} β_j (v_jᵀ h_k) v_j.
+            let vh = &mut dots[..k];
+            multi_dot(done, hk, vh);
             let mut lam_j = inv_lam; // λ^{-(k-j)}, from j = 0
             for j in 0..k {
-                let vj = &done[j * h..(j + 1) * h];
-                let vh = dot(vj, hk);
-                let f = lam_j * beta[j] * vh;
-                vk.iter_mut().zip(vj).for_each(|(a, b)| *a -= f * b);
+                gains[j] = lam_j * beta[j] * vh[j];
                 for o in 0..nout {
-                    e[k + o * r] -= step[j] * vh * e[j + o * r];
+                    e[k + o * r] -= step[j] * vh[j] * e[j + o * r];
                 }
                 lam_j *= lambda;
             }
+            // For k = 0 the scale is λ^0 = 1, which changes no bit.
+            scale_sub_columns(vk, inv_lam, done, &gains[..k]);
             let q = dot(hk, vk);
             let w = samples.weight(k);
             (beta[k], step[k]) = match self.params.rule {
@@ -130,8 +144,8 @@ impl Elm {
         matmul(
             MatMut::from_column_major_slice_mut(&mut self.w_out, h, nout),
             Accum::Add,
-            MatRef::from_column_major_slice(&v, h, r),
-            MatRef::from_column_major_slice(&e, r, nout),
+            MatRef::from_column_major_slice(v, h, r),
+            MatRef::from_column_major_slice(e, r, nout),
             1.0,
             Par::Seq,
         );
@@ -142,16 +156,9 @@ impl Elm {
             vk.iter_mut().for_each(|x| *x *= f);
             lam_k *= lambda;
         }
-        let z = MatRef::from_column_major_slice(&v, h, r);
-        matmul(
-            MatMut::from_column_major_slice_mut(&mut self.p, h, h),
-            Accum::Add,
-            z,
-            z.transpose(),
-            -1.0 / c,
-            Par::Seq,
-        );
+        symmetric_rank_update(&mut self.p, v, h, r, -1.0 / c);
         self.p_scale = c * inv_lam;
+        self.scratch = scratch;
         self.renormalise();
     }
 
