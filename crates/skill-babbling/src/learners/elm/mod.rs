@@ -141,9 +141,10 @@ pub struct Elm {
     p_scale: f64,
     samples_seen: u64,
     /// Work buffers of the updates; not part of the model's state, so neither saved nor read
-    /// back (a resumed model grows them again in its first episode).
+    /// back (a resumed model grows them again in its first episode). Boxed to keep the model
+    /// (and the enum of models) small.
     #[serde(skip)]
-    scratch: Scratch,
+    scratch: Box<Scratch>,
 }
 
 /// The updates' work buffers, kept between episodes so that learning allocates nothing once
@@ -231,7 +232,7 @@ impl Elm {
             p: vec![0.0; h * h],
             p_scale: 1.0,
             samples_seen: 1,
-            scratch: Scratch::default(),
+            scratch: Box::default(),
         };
         let mut hv = vec![0.0; h];
         elm.hidden_into(x1, &mut hv);

@@ -13,7 +13,8 @@ impl Elm {
     pub(super) fn learn_sequential(&mut self, samples: &Samples) {
         let (h, n) = (self.params.hidden, self.output_dim);
         let lambda = self.params.forgetting;
-        let mut scratch = std::mem::take(&mut self.scratch);
+        // Taken out of its box (which keeps its allocation) so that `self` stays borrowable.
+        let mut scratch = std::mem::take(&mut *self.scratch);
         let Scratch { hv, u, resid, .. } = &mut scratch;
         hv.resize(h, 0.0);
         u.resize(h, 0.0);
@@ -54,7 +55,7 @@ impl Elm {
             self.p_scale = c / lambda;
             self.renormalise();
         }
-        self.scratch = scratch;
+        *self.scratch = scratch;
     }
 
     /// All samples of an episode at once, equal to the sequential rule up to rounding.
@@ -67,7 +68,8 @@ impl Elm {
         let (h, nout, r) = (self.params.hidden, self.output_dim, samples.len());
         let lambda = self.params.forgetting;
         let c = self.p_scale;
-        let mut scratch = std::mem::take(&mut self.scratch);
+        // Taken out of its box (which keeps its allocation) so that `self` stays borrowable.
+        let mut scratch = std::mem::take(&mut *self.scratch);
         let Scratch {
             hm,
             v,
@@ -158,7 +160,7 @@ impl Elm {
         }
         symmetric_rank_update(&mut self.p, v, h, r, -1.0 / c);
         self.p_scale = c * inv_lam;
-        self.scratch = scratch;
+        *self.scratch = scratch;
         self.renormalise();
     }
 
