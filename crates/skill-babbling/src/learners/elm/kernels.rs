@@ -142,15 +142,11 @@ fn scale_sub_avx2(v: &mut [f64], scale: f64, x: &[f64], f: &[f64]) {
 fn scale_sub_loop(v: &mut [f64], scale: f64, x: &[f64], f: &[f64]) {
     let n = v.len();
     assert_eq!(x.len(), n * f.len());
-    // Blocks of 32 rows stay in registers while every column is subtracted.
-    const B: usize = 32;
-    for (b, vb) in v.chunks_mut(B).enumerate() {
-        let r0 = b * B;
-        vb.iter_mut().for_each(|a| *a *= scale);
-        for (j, fj) in f.iter().enumerate() {
-            let xb = &x[j * n + r0..j * n + r0 + vb.len()];
-            vb.iter_mut().zip(xb).for_each(|(a, xv)| *a -= fj * xv);
-        }
+    // Whole columns: `v` (H values) stays in the first-level cache, and blocks of rows made the
+    // loop overhead the larger cost.
+    v.iter_mut().for_each(|a| *a *= scale);
+    for (xj, fj) in x.chunks_exact(n).zip(f) {
+        v.iter_mut().zip(xj).for_each(|(a, xv)| *a -= fj * xv);
     }
 }
 

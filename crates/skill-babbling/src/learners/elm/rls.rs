@@ -155,7 +155,7 @@ impl Elm {
         let mut lam_k = 1.0;
         for (k, vk) in v.chunks_exact_mut(h).enumerate() {
             let f = (beta[k] * lam_k).sqrt();
-            vk.iter_mut().for_each(|x| *x *= f);
+            scale_sub_columns(vk, f, &[], &[]);
             lam_k *= lambda;
         }
         symmetric_rank_update(&mut self.p, v, h, r, -1.0 / c);
