@@ -274,6 +274,11 @@ pub(super) fn symmetric_rank_update(p: &mut [f64], z: &[f64], h: usize, r: usize
         // lengths the kernel reads and writes (asserted above).
         return unsafe { avx512::symmetric_rank_update(p, z, h, r, alpha) };
     }
+    symmetric_rank_update_faer(p, z, h, r, alpha)
+}
+
+/// [`symmetric_rank_update`] without AVX-512: faer's lower-triangular product, then the mirror.
+fn symmetric_rank_update_faer(p: &mut [f64], z: &[f64], h: usize, r: usize, alpha: f64) {
     let zm = MatRef::from_column_major_slice(z, h, r);
     triangular::matmul(
         MatMut::from_column_major_slice_mut(p, h, h),
@@ -669,6 +674,35 @@ mod tests {
                         Par::Seq,
                     );
                     assert!(same(&q, &faer_p), "faer's P + α Z Zᵀ");
+                }
+            }
+        }
+    }
+
+    /// The rank update's path for CPUs without AVX-512 (faer and a mirror), run on any CPU:
+    /// the lower triangle to rounding, the upper its exact mirror.
+    #[test]
+    fn rank_update_without_avx512_is_symmetric_and_close() {
+        for (h, r) in [(1, 1), (9, 3), (37, 10)] {
+            let mut p = vec![0.0; h * h];
+            for j in 0..h {
+                for i in j..h {
+                    let v = ((i * 31 + j * 17) % 13) as f64 / 13.0 + if i == j { 2.0 } else { 0.0 };
+                    p[i + j * h] = v;
+                    p[j + i * h] = v;
+                }
+            }
+            let z: Vec<f64> = (0..h * r)
+                .map(|i| ((i * 7) % 11) as f64 / 11.0 - 0.5)
+                .collect();
+            let mut q = p.clone();
+            symmetric_rank_update_faer(&mut q, &z, h, r, -0.37);
+            for j in 0..h {
+                for i in 0..h {
+                    let s: f64 = (0..r).map(|k| z[i + k * h] * z[j + k * h]).sum();
+                    let want = p[i + j * h] - 0.37 * s;
+                    assert!((q[i + j * h] - want).abs() <= 1e-14 * (1.0 + want.abs()));
+                    assert_eq!(q[i + j * h].to_bits(), q[j + i * h].to_bits());
                 }
             }
         }
