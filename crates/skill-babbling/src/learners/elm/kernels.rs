@@ -242,7 +242,7 @@ pub(super) fn symmetric_times(u: &mut [f64], p: &[f64], x: &[f64], h: usize, r: 
     if std::arch::is_x86_feature_detected!("avx512f") {
         // SAFETY: the CPU supports AVX-512F (checked just above) and the slices have the
         // lengths the kernel reads and writes (asserted above).
-        return unsafe { avx512::symmetric_times(u, p, x, h, r, alpha) };
+        return unsafe { avx512::product(u, p, x, h, h, r, alpha, false) };
     }
     matmul(
         MatMut::from_column_major_slice_mut(u, h, r),
@@ -250,6 +250,32 @@ pub(super) fn symmetric_times(u: &mut [f64], p: &[f64], x: &[f64], h: usize, r: 
         MatRef::from_column_major_slice(p, h, h),
         MatRef::from_column_major_slice(x, h, r),
         alpha,
+        Par::Seq,
+    );
+}
+
+/// `W ← W + V E` for the H × N matrix `W`, the H × R matrix `V` and the R × N matrix `E`
+/// (column-major): the read-out step of the batch RLS update.
+///
+/// Every entry is `W_ij + (Σ_k V_ik E_kj)` with the sum a chain of fused multiply-adds in
+/// ascending `k`, the same bits as faer's product (checked at H = 250, R = 10, N = 3, 10, 50
+/// and 77). With AVX-512 it is the kernel of [`symmetric_times`], because faer's setup and
+/// packing outweighed the 25 000 multiply-adds: measured at H = 250, R = N = 10, the whole
+/// update took 54.6 µs with faer here and 50.7-53.4 µs with this kernel (medians).
+pub(super) fn add_product(w: &mut [f64], v: &[f64], e: &[f64], h: usize, r: usize, n: usize) {
+    assert!(w.len() == h * n && v.len() == h * r && e.len() == r * n);
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the CPU supports AVX-512F (checked just above) and the slices have the
+        // lengths the kernel reads and writes (asserted above).
+        return unsafe { avx512::product(w, v, e, h, r, n, 1.0, true) };
+    }
+    matmul(
+        MatMut::from_column_major_slice_mut(w, h, n),
+        Accum::Add,
+        MatRef::from_column_major_slice(v, h, r),
+        MatRef::from_column_major_slice(e, r, n),
+        1.0,
         Par::Seq,
     );
 }
@@ -322,89 +348,107 @@ mod avx512 {
     /// per panel.
     const PANEL: usize = 12;
 
-    /// See [`super::symmetric_times`].
+    /// `U[:, ..NC] = α A X[:, ..NC]` (or `U + α A X` with `add`) for the m × k matrix `A`
+    /// with leading dimension `lda` and the leading dimensions `ldx`, `ldu` of `X` and `U`.
     ///
     /// # Safety
     ///
-    /// The CPU must support AVX-512F; `p.len() == h²`, `x.len() == u.len() == h · r`.
-    #[target_feature(enable = "avx512f")]
-    pub(super) unsafe fn symmetric_times(
-        u: &mut [f64],
-        p: &[f64],
-        x: &[f64],
-        h: usize,
-        r: usize,
-        alpha: f64,
-    ) {
-        let mut c0 = 0;
-        while c0 < r {
-            let nc = (r - c0).min(PANEL);
-            let (u, x) = (u[c0 * h..].as_mut_ptr(), x[c0 * h..].as_ptr());
-            // SAFETY: columns c0..c0 + nc of `u` and `x` exist (nc ≤ r − c0), and the caller
-            // guarantees the CPU feature and the length of `p`.
-            unsafe {
-                match nc {
-                    1 => panel::<1>(u, p.as_ptr(), x, h, alpha),
-                    2 => panel::<2>(u, p.as_ptr(), x, h, alpha),
-                    3 => panel::<3>(u, p.as_ptr(), x, h, alpha),
-                    4 => panel::<4>(u, p.as_ptr(), x, h, alpha),
-                    5 => panel::<5>(u, p.as_ptr(), x, h, alpha),
-                    6 => panel::<6>(u, p.as_ptr(), x, h, alpha),
-                    7 => panel::<7>(u, p.as_ptr(), x, h, alpha),
-                    8 => panel::<8>(u, p.as_ptr(), x, h, alpha),
-                    9 => panel::<9>(u, p.as_ptr(), x, h, alpha),
-                    10 => panel::<10>(u, p.as_ptr(), x, h, alpha),
-                    11 => panel::<11>(u, p.as_ptr(), x, h, alpha),
-                    _ => panel::<PANEL>(u, p.as_ptr(), x, h, alpha),
-                }
-            }
-            c0 += nc;
-        }
-    }
-
-    /// `U[:, ..NC] = α P X[:, ..NC]`.
-    ///
-    /// # Safety
-    ///
-    /// AVX-512F; `p` points at h² values, `x` and `u` at NC columns of h values.
+    /// AVX-512F; `a` points at k columns of `lda ≥ m` values, `x` at NC columns of `ldx ≥ k`
+    /// values, `u` at NC columns of `ldu ≥ m` values.
+    #[allow(clippy::too_many_arguments)]
     #[target_feature(enable = "avx512f")]
     unsafe fn panel<const NC: usize>(
         u: *mut f64,
-        p: *const f64,
+        ldu: usize,
+        a: *const f64,
+        lda: usize,
+        m: usize,
+        k: usize,
         x: *const f64,
-        h: usize,
+        ldx: usize,
         alpha: f64,
+        add: bool,
     ) {
-        // SAFETY (whole body): every access is a masked load or store whose enabled lanes are
-        // rows < h of a column < h (of `p`) or < NC (of `x`, `u`); disabled lanes touch no
-        // memory, and their addresses are formed with `wrapping_add` so that none is computed
-        // out of bounds.
+        // SAFETY (whole body): every access of `a` and `u` is a masked load or store whose
+        // enabled lanes are rows < m of a column < k (of `a`) or < NC (of `u`), and `x` is
+        // read at rows < k of columns < NC; disabled lanes touch no memory, and their
+        // addresses are formed with `wrapping_add` so that none is computed out of bounds.
         #[allow(unused_unsafe)]
         unsafe {
             let va = _mm512_set1_pd(alpha);
             let mut i0 = 0;
-            while i0 < h {
-                let m0 = lanes(h - i0);
-                let m1 = lanes((h - i0).saturating_sub(8));
+            while i0 < m {
+                let m0 = lanes(m - i0);
+                let m1 = lanes((m - i0).saturating_sub(8));
                 let mut acc0 = [_mm512_setzero_pd(); NC];
                 let mut acc1 = [_mm512_setzero_pd(); NC];
-                for k in 0..h {
-                    let col = p.wrapping_add(i0 + k * h);
+                for kk in 0..k {
+                    let col = a.wrapping_add(i0 + kk * lda);
                     let a0 = _mm512_maskz_loadu_pd(m0, col);
                     let a1 = _mm512_maskz_loadu_pd(m1, col.wrapping_add(8));
                     for c in 0..NC {
-                        let b = _mm512_set1_pd(*x.add(k + c * h));
+                        let b = _mm512_set1_pd(*x.add(kk + c * ldx));
                         acc0[c] = _mm512_fmadd_pd(a0, b, acc0[c]);
                         acc1[c] = _mm512_fmadd_pd(a1, b, acc1[c]);
                     }
                 }
                 for c in 0..NC {
-                    let out = u.wrapping_add(i0 + c * h);
-                    _mm512_mask_storeu_pd(out, m0, _mm512_mul_pd(va, acc0[c]));
-                    _mm512_mask_storeu_pd(out.wrapping_add(8), m1, _mm512_mul_pd(va, acc1[c]));
+                    let out = u.wrapping_add(i0 + c * ldu);
+                    let (mut r0, mut r1) = (_mm512_mul_pd(va, acc0[c]), _mm512_mul_pd(va, acc1[c]));
+                    if add {
+                        // As faer: U + α · sum.
+                        r0 = _mm512_add_pd(_mm512_maskz_loadu_pd(m0, out), r0);
+                        r1 = _mm512_add_pd(_mm512_maskz_loadu_pd(m1, out.wrapping_add(8)), r1);
+                    }
+                    _mm512_mask_storeu_pd(out, m0, r0);
+                    _mm512_mask_storeu_pd(out.wrapping_add(8), m1, r1);
                 }
                 i0 += 16;
             }
+        }
+    }
+
+    /// `U = α A X` or `U + α A X` (column-major, `U` m × n with leading dimension m, `A` m × k,
+    /// `X` k × n) by panels of at most `PANEL` columns.
+    ///
+    /// # Safety
+    ///
+    /// AVX-512F; `u.len() == m · n`, `a.len() == m · k`, `x.len() == k · n`.
+    #[allow(clippy::too_many_arguments)]
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn product(
+        u: &mut [f64],
+        a: &[f64],
+        x: &[f64],
+        m: usize,
+        k: usize,
+        n: usize,
+        alpha: f64,
+        add: bool,
+    ) {
+        let mut c0 = 0;
+        while c0 < n {
+            let nc = (n - c0).min(PANEL);
+            let (u, x, a) = (u[c0 * m..].as_mut_ptr(), x[c0 * k..].as_ptr(), a.as_ptr());
+            // SAFETY: columns c0..c0 + nc of `u` and `x` exist (nc ≤ n − c0), and the caller
+            // guarantees the CPU feature and the lengths.
+            unsafe {
+                match nc {
+                    1 => panel::<1>(u, m, a, m, m, k, x, k, alpha, add),
+                    2 => panel::<2>(u, m, a, m, m, k, x, k, alpha, add),
+                    3 => panel::<3>(u, m, a, m, m, k, x, k, alpha, add),
+                    4 => panel::<4>(u, m, a, m, m, k, x, k, alpha, add),
+                    5 => panel::<5>(u, m, a, m, m, k, x, k, alpha, add),
+                    6 => panel::<6>(u, m, a, m, m, k, x, k, alpha, add),
+                    7 => panel::<7>(u, m, a, m, m, k, x, k, alpha, add),
+                    8 => panel::<8>(u, m, a, m, m, k, x, k, alpha, add),
+                    9 => panel::<9>(u, m, a, m, m, k, x, k, alpha, add),
+                    10 => panel::<10>(u, m, a, m, m, k, x, k, alpha, add),
+                    11 => panel::<11>(u, m, a, m, m, k, x, k, alpha, add),
+                    _ => panel::<PANEL>(u, m, a, m, m, k, x, k, alpha, add),
+                }
+            }
+            c0 += nc;
         }
     }
 
@@ -674,6 +718,51 @@ mod tests {
                         Par::Seq,
                     );
                     assert!(same(&q, &faer_p), "faer's P + α Z Zᵀ");
+                }
+            }
+        }
+    }
+
+    /// The read-out step gives faer's bits at the learner's sizes (and is within rounding of
+    /// them anywhere).
+    #[test]
+    fn read_out_step_matches_faer() {
+        let mut seed = 5u64;
+        let mut next = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        };
+        for (h, r, n) in [
+            (250, 10, 3),
+            (250, 10, 10),
+            (250, 10, 50),
+            (250, 10, 77),
+            (37, 13, 5),
+        ] {
+            let v: Vec<f64> = (0..h * r).map(|_| next()).collect();
+            let e: Vec<f64> = (0..r * n).map(|_| next()).collect();
+            let w0: Vec<f64> = (0..h * n).map(|_| next()).collect();
+            let mut want = w0.clone();
+            matmul(
+                MatMut::from_column_major_slice_mut(&mut want, h, n),
+                Accum::Add,
+                MatRef::from_column_major_slice(&v, h, r),
+                MatRef::from_column_major_slice(&e, r, n),
+                1.0,
+                Par::Seq,
+            );
+            let mut w = w0;
+            add_product(&mut w, &v, &e, h, r, n);
+            for (a, b) in w.iter().zip(&want) {
+                assert!(
+                    (a - b).abs() <= 1e-14 * (1.0 + b.abs()),
+                    "({h}, {r}, {n}): {a} against {b}"
+                );
+                #[cfg(target_arch = "x86_64")]
+                if h == 250 && std::arch::is_x86_feature_detected!("avx512f") {
+                    assert_eq!(a.to_bits(), b.to_bits(), "({h}, {r}, {n})");
                 }
             }
         }

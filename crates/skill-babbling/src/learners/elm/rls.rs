@@ -2,7 +2,9 @@
 //! per sample or for all samples of an episode at once. `P` is stored as `c · P̂`; see the
 //! [module docs](super).
 
-use super::kernels::{dot, multi_dot, scale_sub_columns, symmetric_rank_update, symmetric_times};
+use super::kernels::{
+    add_product, dot, multi_dot, scale_sub_columns, symmetric_rank_update, symmetric_times,
+};
 use super::{Elm, RlsRule, Scratch};
 use crate::core::Samples;
 use faer::linalg::matmul::matmul;
@@ -143,14 +145,7 @@ impl Elm {
                 e[k + o * r] *= step[k];
             }
         }
-        matmul(
-            MatMut::from_column_major_slice_mut(&mut self.w_out, h, nout),
-            Accum::Add,
-            MatRef::from_column_major_slice(v, h, r),
-            MatRef::from_column_major_slice(e, r, nout),
-            1.0,
-            Par::Seq,
-        );
+        add_product(&mut self.w_out, v, e, h, r, nout);
         // P_R = λ^{-R} (P_0 − Z Zᵀ), Z = V diag(√(λ^k β_k)).
         let mut lam_k = 1.0;
         for (k, vk) in v.chunks_exact_mut(h).enumerate() {
