@@ -62,7 +62,7 @@ pub fn print_summary(summary: &Summary, out: &Path) {
     }
     if let Some(t) = &summary.time_per_episode_us {
         println!(
-            "  time per episode (algorithm only): median {:.1} µs",
+            "  time per episode (algorithm and plant): median {:.1} µs",
             t.median
         );
     }
