@@ -240,13 +240,12 @@ pub fn run_scaling(
 ) -> Result<Scaling> {
     let plan = ScalingPlan::new(base, dofs, learners, opts.trials, &opts.out)?;
     let _lock = super::files::claim(&opts.out, opts.force && !opts.resume)?;
-    for g in &plan.groups {
-        trials::run_planned(&g.trials, opts)?;
-        if opts.monitor.as_ref().is_some_and(|m| m.stop_requested()) {
-            return Err(Error::Config(
-                "stopped by the user; continue with --resume".into(),
-            ));
-        }
+    let groups: Vec<&TrialsPlan> = plan.groups.iter().map(|g| &g.trials).collect();
+    trials::run_plans(&groups, opts)?;
+    if opts.monitor.as_ref().is_some_and(|m| m.stop_requested()) {
+        return Err(Error::Config(
+            "stopped by the user; continue with --resume".into(),
+        ));
     }
     plan.finish()
 }

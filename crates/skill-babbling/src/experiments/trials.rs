@@ -227,6 +227,13 @@ pub fn run_trials(base: &Valid<Config>, opts: &TrialsOptions) -> Result<Aggregat
 /// Runs the trials of `plan` on `opts.jobs` threads (its folder claimed meanwhile), without
 /// their statistics ([`TrialsPlan::finish`]).
 pub fn run_planned(plan: &TrialsPlan, opts: &TrialsOptions) -> Result<()> {
+    run_plans(&[plan], opts)
+}
+
+/// Runs the trials of all `plans` as one pool of `opts.jobs` threads (their folders claimed
+/// meanwhile): with no barrier between plans, a study's slow trials overlap the next plan's
+/// instead of leaving threads idle at the end of each plan.
+pub fn run_plans(plans: &[&TrialsPlan], opts: &TrialsOptions) -> Result<()> {
     if !(1..=MAX_THREADS).contains(&opts.jobs) {
         return Err(Error::setting(
             "jobs",
@@ -234,14 +241,17 @@ pub fn run_planned(plan: &TrialsPlan, opts: &TrialsOptions) -> Result<()> {
             format!("an integer in [1, {MAX_THREADS}]"),
         ));
     }
-    let _lock = plan.prepare(opts.force && !opts.resume)?;
+    let _locks = plans
+        .iter()
+        .map(|p| p.prepare(opts.force && !opts.resume))
+        .collect::<Result<Vec<_>>>()?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.jobs)
         .build()
         .map_err(|e| Error::Config(format!("cannot start {} worker threads: {e}", opts.jobs)))?;
+    let runs: Vec<&PlannedRun> = plans.iter().flat_map(|p| &p.runs).collect();
     let results: Vec<Result<run::Summary>> = pool.install(|| {
-        plan.runs
-            .par_iter()
+        runs.par_iter()
             .map(|r| r.run(&r.dir, opts.resume, opts.force, opts.monitor.clone()))
             .collect()
     });
