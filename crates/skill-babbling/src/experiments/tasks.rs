@@ -27,7 +27,10 @@ pub struct ViaSettings {
     pub demo: usize,
     /// Mirror the demonstration (y → −y).
     pub mirror: bool,
-    /// Number of via points V (default: 1 for arc/Angle, 2 for s/Sshape, 3 for m/WShape).
+    /// Number of via points V, an override: the V most prominent minima of the speed. Unset,
+    /// the via points are the minima more prominent than 4 % of the peak speed
+    /// ([`PROMINENCE_FRACTION`](crate::tasks::via_points::PROMINENCE_FRACTION), docs/design.md
+    /// §4.5): 1, 2, 3 for arc/Angle, s/Sshape, m/WShape, and every LASA shape gets at least one.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub count: Option<usize>,
     /// Moving-average window of the speed before its minima are taken (recorded data: 5).
@@ -88,7 +91,7 @@ impl crate::core::Check for ViaSettings {
             }
         }
         if let Some(c) = self.count {
-            check::at_least("via.count", c, 1)?;
+            crate::tasks::via_points::check_count(c)?;
         }
         if self.lasa_shape.is_none() && self.demo != 0 {
             return Err(Error::setting(
@@ -144,19 +147,9 @@ pub fn bin_task() -> Result<BinPicking> {
     BinPicking::paper(&DmpParams::default())
 }
 
-/// Built-in shape names and the LASA shapes of the paper, with their numbers of via points.
-const VIA_COUNTS: [(&str, usize); 6] = [
-    ("arc", 1),
-    ("s", 2),
-    ("m", 3),
-    ("Angle", 1),
-    ("Sshape", 2),
-    ("WShape", 3),
-];
-
 /// The via-point task of `via`: a built-in or LASA demonstration, its DMP and via points.
 pub fn via_task(via: &ViaSettings) -> Result<ViaPointTask> {
-    let (demo, name, smoothing) = match &via.lasa_shape {
+    let (demo, smoothing) = match &via.lasa_shape {
         Some(shape) => {
             let Some(dir) = &via.lasa_dir else {
                 return Err(Error::Config(
@@ -165,7 +158,7 @@ pub fn via_task(via: &ViaSettings) -> Result<ViaPointTask> {
             };
             let data = lasa::load(dir, shape)?;
             let demo = lasa::preprocess(data.demo(via.demo)?, via.samples, via.mirror)?;
-            (demo, shape.clone(), via.smoothing.unwrap_or(5))
+            (demo, via.smoothing.unwrap_or(5))
         }
         None => {
             let shape: Shape = via.shape.parse()?;
@@ -183,16 +176,133 @@ pub fn via_task(via: &ViaSettings) -> Result<ViaPointTask> {
                 } else {
                     demo
                 },
-                via.shape.clone(),
                 via.smoothing.unwrap_or(0),
             )
         }
     };
-    let count = match via.count {
-        Some(c) => c,
-        None => VIA_COUNTS.iter().find(|(n, _)| *n == name).map(|c| c.1).ok_or_else(|| {
-            Error::Config(format!("set `via.count`, the number of via points of `{name}` (known: arc/Angle 1, s/Sshape 2, m/WShape 3)"))
-        })?,
-    };
-    ViaPointTask::new(demo, count, smoothing, &DmpParams::default())
+    ViaPointTask::new(demo, via.count, smoothing, &DmpParams::default())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::{Check, Observers, Plant, StopRule};
+    use crate::experiments::Experiment;
+    use crate::experiments::config::{Config, ExperimentKind};
+    use crate::tasks::via_points::MAX_VIA_POINTS;
+
+    #[test]
+    fn builtin_shapes_need_no_count_and_a_count_overrides() {
+        for (shape, v) in [("arc", 1), ("s", 2), ("m", 3)] {
+            let mut via = ViaSettings {
+                shape: shape.into(),
+                ..ViaSettings::default()
+            };
+            assert_eq!(via_task(&via).unwrap().via_points().len(), v, "{shape}");
+            via.count = Some(1);
+            assert_eq!(via_task(&via).unwrap().via_points().len(), 1, "{shape}");
+            via.count = Some(v + 1);
+            let err = via_task(&via).unwrap_err().to_string();
+            assert!(
+                err.contains("`via.count`") && err.contains("at most"),
+                "{err}"
+            );
+        }
+        for bad in [0, MAX_VIA_POINTS + 1] {
+            let via = ViaSettings {
+                count: Some(bad),
+                ..ViaSettings::default()
+            };
+            let err = via.check_ref().unwrap_err().to_string();
+            assert!(err.contains(&format!("`via.count` = {bad}")), "{err}");
+        }
+    }
+
+    /// The LASA data folder from `LASA_DIR` (fill it with `scripts/fetch-lasa.sh DIR`).
+    fn lasa_dir() -> PathBuf {
+        PathBuf::from(
+            std::env::var_os("LASA_DIR")
+                .expect("set LASA_DIR to the directory filled by scripts/fetch-lasa.sh DIR"),
+        )
+    }
+
+    fn lasa_settings(dir: &std::path::Path, shape: &str) -> ViaSettings {
+        ViaSettings {
+            lasa_dir: Some(dir.to_path_buf()),
+            lasa_shape: Some(shape.into()),
+            ..ViaSettings::default()
+        }
+    }
+
+    /// The paper's three LASA motions get their counts from the prominence rule, at the same
+    /// steps as asking for that many of the most prominent minima.
+    #[test]
+    #[ignore = "needs the LASA data: LASA_DIR=DIR after scripts/fetch-lasa.sh DIR"]
+    fn the_papers_lasa_shapes_keep_their_via_points() {
+        let dir = lasa_dir();
+        for (shape, v) in [("Angle", 1), ("Sshape", 2), ("WShape", 3)] {
+            let mut via = lasa_settings(&dir, shape);
+            let by_rule = via_task(&via).unwrap().via_points().to_vec();
+            via.count = Some(v);
+            let by_count = via_task(&via).unwrap().via_points().to_vec();
+            assert_eq!(by_rule, by_count, "{shape}");
+        }
+    }
+
+    /// Every LASA shape builds its via-point task without `via.count` and babbles 50 episodes.
+    /// `LASA_DIR=DIR cargo test -p skill-babbling --lib every_lasa_shape -- --ignored --nocapture`
+    /// prints each shape's via points and its error after the short run.
+    #[test]
+    #[ignore = "needs the LASA data: LASA_DIR=DIR after scripts/fetch-lasa.sh DIR"]
+    fn every_lasa_shape_runs_without_via_count() {
+        let dir = lasa_dir();
+        for shape in lasa::SHAPES {
+            let via = lasa_settings(&dir, shape);
+            let task = via_task(&via).unwrap_or_else(|e| panic!("{shape}: {e}"));
+            let points = task.via_points();
+            assert!(
+                !points.is_empty() && points.len() <= MAX_VIA_POINTS,
+                "{shape}"
+            );
+            for p in points {
+                assert!(p.step > 0 && p.step < via.samples - 1, "{shape}: {p:?}");
+                assert!(p.position.iter().all(|x| x.is_finite()), "{shape}: {p:?}");
+            }
+            let y = task.initial_action();
+            assert!(y.iter().all(|w| w.is_finite()), "{shape}");
+            assert!(
+                task.rollout(&y).outcome.iter().all(|x| x.is_finite()),
+                "{shape}"
+            );
+
+            let mut config = Config::preset(ExperimentKind::ViaPoints);
+            config.via = Some(via);
+            config.episodes = 50;
+            config.eval_every = 50;
+            let config = config.resolve().unwrap_or_else(|e| panic!("{shape}: {e}"));
+            assert_eq!(
+                config.via.as_ref().unwrap().count,
+                Some(points.len()),
+                "{shape}"
+            );
+            let exp = Experiment::new(config).unwrap();
+            let mut b = exp.babbler().unwrap();
+            let mut eval = exp.evaluator().unwrap();
+            let freq = eval.frequency();
+            b.run(
+                &**exp.plant(),
+                &StopRule::after(50),
+                &mut Observers::new().with(&mut eval, freq),
+            )
+            .unwrap_or_else(|e| panic!("{shape}: {e}"));
+            let error = &eval.latest().unwrap().sets[0].error;
+            assert!(error.mean.is_finite() && error.max.is_finite(), "{shape}");
+            let steps: Vec<usize> = points.iter().map(|p| p.step).collect();
+            eprintln!(
+                "{shape}: {} via points at steps {steps:?}, mean error after 50 episodes {:.3} cm",
+                points.len(),
+                100.0 * error.mean
+            );
+        }
+    }
 }

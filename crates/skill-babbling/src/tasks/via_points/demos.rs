@@ -198,7 +198,7 @@ mod tests {
         for shape in Shape::ALL {
             let demo = builtin_demo(shape);
             let designed = shape.designed_via_points();
-            let found = via_points(&demo, shape.via_count(), 0).unwrap();
+            let found = via_points(&demo, None, 0).unwrap();
             let steps: Vec<usize> = found.iter().map(|v| v.step).collect();
             let want: Vec<usize> = designed.iter().map(|v| v.step).collect();
             assert_eq!(steps, want, "{shape}");
@@ -209,7 +209,7 @@ mod tests {
             // Light smoothing, as for recorded data, keeps them within a step: a window over
             // a minimum between segments of unequal duration leans to the slower side.
             for smoothing in [1, 2] {
-                let found = via_points(&demo, shape.via_count(), smoothing).unwrap();
+                let found = via_points(&demo, None, smoothing).unwrap();
                 for (f, step) in found.iter().zip(&want) {
                     assert!(
                         f.step.abs_diff(*step) <= 1,

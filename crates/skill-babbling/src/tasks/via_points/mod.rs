@@ -13,12 +13,16 @@ use crate::error::{Result, check};
 use crate::evaluation::TestSet;
 
 pub use demos::{DEMO_LEN, Shape, builtin_demo};
-pub use extraction::{Minimum, ViaPoint, minima, prominent_minima, speed, via_points};
+pub use extraction::{
+    Minimum, PROMINENCE_FRACTION, ViaPoint, minima, prominent_minima, speed, via_points,
+};
 
 /// Extra steps a rollout runs past the demonstration's length (Sect. 5: K + 30).
 pub const EXTRA_STEPS: usize = 30;
 /// Offset of the four extra test positions around each via point (docs/design.md §4).
 pub const TEST_OFFSET: f64 = 0.15;
+/// Most via points a task takes: its test set has 5^V targets (15 625 for 6).
+pub const MAX_VIA_POINTS: usize = 6;
 
 /// A parameterized via-point motion: action `ω = vec(W)` of a DMP fitted to a demonstration,
 /// outcome the concatenated positions of the executed motion at the via points' steps.
@@ -31,15 +35,31 @@ pub struct ViaPointTask {
 }
 
 impl ViaPointTask {
-    /// Fits a DMP to `demo` and finds its `count` via points (speed minima after `smoothing`).
+    /// Fits a DMP to `demo` and finds its via points, the prominent minima of its speed after
+    /// `smoothing` ([`via_points`]): with `count` = `None` those more prominent than
+    /// [`PROMINENCE_FRACTION`] of the peak speed, with `Some(v)` the `v` most prominent.
+    ///
+    /// Fails if the DMP cannot be fitted, if [`via_points`] fails, or if there are more than
+    /// [`MAX_VIA_POINTS`] via points.
     pub fn new(
         demo: Vec<Vec<f64>>,
-        count: usize,
+        count: Option<usize>,
         smoothing: usize,
         params: &DmpParams,
     ) -> Result<Self> {
+        if let Some(v) = count {
+            check_count(v)?;
+        }
         let dmp = Dmp::fit(params, &demo)?;
         let via = via_points(&demo, count, smoothing)?;
+        if via.len() > MAX_VIA_POINTS {
+            return Err(crate::error::Error::Config(format!(
+                "the demonstration's speed has {} prominent minima, more via points than the \
+                 {MAX_VIA_POINTS} a task takes (5^V test targets): set `via.count` to at most \
+                 {MAX_VIA_POINTS} to take the most prominent ones",
+                via.len()
+            )));
+        }
         let steps = demo.len() + EXTRA_STEPS;
         Ok(ViaPointTask {
             demo,
@@ -161,6 +181,24 @@ impl ViaPointTask {
     }
 }
 
+/// Checks a requested number of via points: an integer in [1, [`MAX_VIA_POINTS`]], named
+/// `via.count` in the error.
+pub fn check_count(count: usize) -> Result<usize> {
+    if (1..=MAX_VIA_POINTS).contains(&count) {
+        Ok(count)
+    } else {
+        Err(crate::error::Error::setting(
+            "via.count",
+            count,
+            format!(
+                "an integer in [1, {MAX_VIA_POINTS}] (the test set has 5^V targets), or unset to \
+                 take the minima more prominent than {:.0} % of the peak speed",
+                100.0 * PROMINENCE_FRACTION
+            ),
+        ))
+    }
+}
+
 impl Plant for ViaPointTask {
     fn action_dim(&self) -> usize {
         self.dmp.n_parameters(false)
@@ -205,13 +243,9 @@ mod tests {
     use crate::tasks::via_points::{Shape, builtin_demo};
 
     fn task(shape: Shape) -> ViaPointTask {
-        ViaPointTask::new(
-            builtin_demo(shape),
-            shape.via_count(),
-            0,
-            &DmpParams::default(),
-        )
-        .unwrap()
+        let t = ViaPointTask::new(builtin_demo(shape), None, 0, &DmpParams::default()).unwrap();
+        assert_eq!(t.via_points().len(), shape.via_count());
+        t
     }
 
     #[test]
@@ -230,6 +264,42 @@ mod tests {
             assert!(d < 0.05, "fitted DMP misses via point {i} by {d}");
         }
         assert_eq!(r.trajectory.as_ref().unwrap().steps(), 150 + EXTRA_STEPS);
+    }
+
+    #[test]
+    fn via_counts_outside_the_range_name_the_setting() {
+        for bad in [0, MAX_VIA_POINTS + 1] {
+            let err =
+                ViaPointTask::new(builtin_demo(Shape::M), Some(bad), 0, &DmpParams::default())
+                    .unwrap_err()
+                    .to_string();
+            assert!(err.contains(&format!("`via.count` = {bad}")), "{err}");
+        }
+        let err = ViaPointTask::new(builtin_demo(Shape::M), Some(4), 0, &DmpParams::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("`via.count` = 4") && err.contains("only 3"),
+            "{err}"
+        );
+        let t = ViaPointTask::new(builtin_demo(Shape::M), Some(1), 0, &DmpParams::default());
+        assert_eq!(t.unwrap().via_points()[0].step, 75);
+        // More prominent minima than a task takes: a demonstration that rests 7 times.
+        let demo: Vec<Vec<f64>> = (0..160)
+            .map(|j| {
+                let s = j as f64 / 159.0;
+                let t = s - (16.0 * std::f64::consts::PI * s).sin() / (16.0 * std::f64::consts::PI);
+                vec![t - 1.0, 0.0]
+            })
+            .collect();
+        assert_eq!(via_points(&demo, None, 0).unwrap().len(), 7);
+        let err = ViaPointTask::new(demo, None, 0, &DmpParams::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("7 prominent minima") && err.contains("`via.count`"),
+            "{err}"
+        );
     }
 
     #[test]
