@@ -181,7 +181,7 @@ fn no_prominent_minimum(n: usize, margin: usize, most: f64, peak: f64) -> String
     let pct = 100.0 * PROMINENCE_FRACTION;
     let candidates = if most > 0.0 {
         format!(
-            "its most prominent minimum stands {:.1} % of the peak speed out",
+            "the most prominent has a prominence of {:.1} % of the peak speed",
             100.0 * most / peak
         )
     } else {
