@@ -158,6 +158,23 @@ def run_planned_runs(
         bar.close()
 
 
+def _run_study(out: Optional[str], trials_plans: Sequence[str], finish, resume: bool,
+               force: bool, in_place: Optional[bool], progress: Optional[bool], what: str):
+    """Claims the study's folder ``out`` (if given) and every trials plan's folder, runs all
+    their planned runs as one pool of tasks, and returns ``finish()``; the folders stay
+    claimed until it returns."""
+    overwrite = force and not resume
+    locks = [_core.claim_folder(out, force=overwrite)] if out is not None else []
+    try:
+        locks += [_core.prepare_trials(p, force=overwrite) for p in trials_plans]
+        runs = [r for p in trials_plans for r in json.loads(p)["runs"]]
+        run_planned_runs(runs, resume, force, in_place, progress, what)
+        return finish()
+    finally:
+        for lock in reversed(locks):
+            lock.release()
+
+
 def trials(
     name: str,
     trials: int = 10,
@@ -180,13 +197,8 @@ def trials(
     out = os.fspath(out or os.path.join("runs", f"{name}-trials"))
     plan = _core.plan_trials(name, trials, out, seed=seed, episodes=episodes,
                              learner=learner, settings=settings, config=config)
-    lock = _core.prepare_trials(plan, force=force and not resume)
-    try:
-        run_planned_runs(json.loads(plan)["runs"], resume, force, in_place, progress,
-                         f"{name} trials")
-        return _core.finish_trials(plan)
-    finally:
-        lock.release()
+    return _run_study(None, [plan], lambda: _core.finish_trials(plan), resume, force, in_place,
+                      progress, f"{name} trials")
 
 
 def scaling(
@@ -211,18 +223,9 @@ def scaling(
     out = os.fspath(out or os.path.join("runs", "scaling"))
     plan = _core.plan_scaling(list(dofs), list(learners), trials, out, seed=seed,
                               episodes=episodes, settings=settings, config=config)
-    groups = json.loads(plan)["groups"]
-    locks = [_core.claim_folder(out, force=force and not resume)]
-    try:
-        for g in groups:
-            locks.append(_core.prepare_trials(json.dumps(g["trials"]),
-                                              force=force and not resume))
-        runs = [r for g in groups for r in g["trials"]["runs"]]
-        run_planned_runs(runs, resume, force, in_place, progress, "scaling study")
-        return _core.finish_scaling(plan)
-    finally:
-        for lock in reversed(locks):
-            lock.release()
+    groups = [json.dumps(g["trials"]) for g in json.loads(plan)["groups"]]
+    return _run_study(out, groups, lambda: _core.finish_scaling(plan), resume, force, in_place,
+                      progress, "scaling study")
 
 
 def sweep(
@@ -262,16 +265,9 @@ def sweep(
         folder = ",".join(f"{k}={v}" for k, v in point.items())
         plans.append(_core.plan_trials(name, trials, os.path.join(out, folder), seed=seed,
                                        episodes=episodes, settings=merged))
-    locks = [_core.claim_folder(out, force=force and not resume)]
-    try:
-        locks += [_core.prepare_trials(p, force=force and not resume) for p in plans]
-        runs = [r for p in plans for r in json.loads(p)["runs"]]
-        run_planned_runs(runs, resume, force, in_place, progress, f"{name} sweep")
-        return [{"settings": point, "aggregate": _core.finish_trials(p)}
-                for point, p in zip(points, plans)]
-    finally:
-        for lock in reversed(locks):
-            lock.release()
+    return _run_study(out, plans, lambda: [{"settings": point, "aggregate": _core.finish_trials(p)}
+                                           for point, p in zip(points, plans)],
+                      resume, force, in_place, progress, f"{name} sweep")
 
 
 def _ints(text: str) -> List[int]:
