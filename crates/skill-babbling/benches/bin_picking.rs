@@ -157,7 +157,8 @@ fn dmp_rollout(bencher: divan::Bencher) {
     });
 }
 
-/// Forward kinematics `robot.frames(q)` of all 130 postures of one rollout.
+/// Forward kinematics `robot.frames(q)` of all 130 postures of one rollout (the checked entry
+/// point; the plant uses the unchecked one after its joint-range check).
 #[divan::bench(sample_count = 200, sample_size = 50)]
 fn kinematics(bencher: divan::Bencher) {
     let f = fixture();

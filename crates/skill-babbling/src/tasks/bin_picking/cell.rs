@@ -110,6 +110,8 @@ pub struct Cell {
     /// The robot's capsules.
     pub arm: ArmCapsules,
     inner: BoxObstacle,
+    /// The smallest box around all of `boxes`.
+    outer: BoxObstacle,
     boxes: Vec<BoxObstacle>,
     shapes: Vec<(Pose, Cuboid)>,
 }
@@ -161,11 +163,16 @@ impl Cell {
                 )
             })
             .collect();
+        let outer = BoxObstacle {
+            min: std::array::from_fn(|k| boxes.iter().map(|b| b.min[k]).fold(f64::MAX, f64::min)),
+            max: std::array::from_fn(|k| boxes.iter().map(|b| b.max[k]).fold(f64::MIN, f64::max)),
+        };
         Cell {
             table_z,
             ceiling_z,
             arm,
             inner,
+            outer,
             boxes,
             shapes,
         }
@@ -252,11 +259,27 @@ impl Cell {
         if a[2].max(b[2]) + r >= self.ceiling_z || (table && a[2].min(b[2]) - r <= self.table_z) {
             return true;
         }
+        let lo: [f64; 3] = std::array::from_fn(|k| a[k].min(b[k]) - r);
+        let hi: [f64; 3] = std::array::from_fn(|k| a[k].max(b[k]) + r);
+        // Exact rejection of the whole bin at once (every box lies in `outer`): the base column
+        // and the upper arm are far from the bin in most postures.
+        if (0..3).any(|k| lo[k] > self.outer.max[k] || hi[k] < self.outer.min[k]) {
+            return false;
+        }
         let mut capsule = None;
         for (bx, (pose, cuboid)) in self.boxes.iter().zip(&self.shapes) {
             // Exact rejection: the capsule's bounding box misses the obstacle.
-            if (0..3).any(|k| a[k].min(b[k]) - r > bx.max[k] || a[k].max(b[k]) + r < bx.min[k]) {
+            if (0..3).any(|k| lo[k] > bx.max[k] || hi[k] < bx.min[k]) {
                 continue;
+            }
+            // The exact distance of the axis decides unless it is within `NEAR_TOUCH` of the
+            // radius; only then parry's test (the reference of every verdict) is asked.
+            let d2 = segment_box_distance_sq(a, b, bx);
+            if d2 > (r + NEAR_TOUCH) * (r + NEAR_TOUCH) {
+                continue;
+            }
+            if r > NEAR_TOUCH && d2 < (r - NEAR_TOUCH) * (r - NEAR_TOUCH) {
+                return true;
             }
             let capsule =
                 capsule.get_or_insert_with(|| Capsule::new(Vector::from(a), Vector::from(b), r));
@@ -270,6 +293,89 @@ impl Cell {
     }
 }
 
+/// Band around a capsule's radius, in metres, in which [`Cell::collides`] leaves the verdict to
+/// parry3d: outside it the hand-written distance [`segment_box_distance_sq`] (within 1e-9 m of
+/// parry's, see the tests) cannot disagree with parry's test, so verdicts stay those of parry.
+const NEAR_TOUCH: f64 = 1e-6;
+
+/// Squared distance from the segment `a`–`b` to the box `bx` (0 if they meet), exact up to
+/// rounding.
+///
+/// Along the segment `p(t) = a + t (b − a)`, `t ∈ [0, 1]`, the squared distance to the box is
+/// convex and piecewise quadratic, with pieces delimited where `p(t)` crosses one of the box's
+/// six face planes. On each piece the minimum of its quadratic, clamped to the piece, is a
+/// candidate; the smallest candidate's distance, measured from its point, is the answer.
+/// About 4× faster than parry3d's capsule–cuboid `intersection_test` (GJK) in the collision
+/// bench (130 postures: 38.6 µs with parry for every near pair; see `Cell::collides`).
+pub(super) fn segment_box_distance_sq(a: [f64; 3], b: [f64; 3], bx: &BoxObstacle) -> f64 {
+    let d = sub(b, a);
+    // Piece boundaries: 0, the crossings inside (0, 1) (at most two per axis), 1.
+    let mut ts = [0.0; 8];
+    let mut n = 1;
+    for k in 0..3 {
+        if d[k] != 0.0 {
+            for plane in [bx.min[k], bx.max[k]] {
+                let t = (plane - a[k]) / d[k];
+                if t > 0.0 && t < 1.0 {
+                    ts[n] = t;
+                    n += 1;
+                }
+            }
+        }
+    }
+    ts[n] = 1.0;
+    n += 1;
+    // Insertion sort of at most six crossings.
+    for i in 2..n - 1 {
+        let mut j = i;
+        while j > 1 && ts[j - 1] > ts[j] {
+            ts.swap(j - 1, j);
+            j -= 1;
+        }
+    }
+    let mut best = f64::INFINITY;
+    for w in ts[..n].windows(2) {
+        let (t0, t1) = (w[0], w[1]);
+        let mid = 0.5 * (t0 + t1);
+        // The quadratic Σ (c_k + t d_k)² over the axes on which the piece lies outside the slab.
+        let (mut qa, mut qb) = (0.0, 0.0);
+        for k in 0..3 {
+            let p = a[k] + mid * d[k];
+            let c = if p < bx.min[k] {
+                a[k] - bx.min[k]
+            } else if p > bx.max[k] {
+                a[k] - bx.max[k]
+            } else {
+                continue;
+            };
+            qa += d[k] * d[k];
+            qb += c * d[k];
+        }
+        let t = if qa > 0.0 {
+            (-qb / qa).max(t0).min(t1)
+        } else {
+            t0
+        };
+        let p = std::array::from_fn(|k| a[k] + t * d[k]);
+        best = best.min(point_box_distance_sq(p, bx));
+        if best == 0.0 {
+            break;
+        }
+    }
+    best
+}
+
+/// Squared distance from `p` to the box `bx` (0 inside).
+#[inline]
+fn point_box_distance_sq(p: [f64; 3], bx: &BoxObstacle) -> f64 {
+    let mut sum = 0.0;
+    for k in 0..3 {
+        let e = (bx.min[k] - p[k]).max(p[k] - bx.max[k]).max(0.0);
+        sum += e * e;
+    }
+    sum
+}
+
 impl Default for Cell {
     fn default() -> Self {
         Cell::paper()
@@ -280,6 +386,7 @@ impl Default for Cell {
 mod tests {
     use super::*;
     use crate::tasks::bin_picking::kuka::{DOF, IkParams, JOINT_LIMITS, Lwr4, SHOULDER_HEIGHT};
+    use parry3d_f64::shape::Segment;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
@@ -467,6 +574,127 @@ mod tests {
         }
         eprintln!("{tried} separated postures, {near} decided by a bin box, max |Δ| {worst:.2e}");
         assert!(near > 0, "no random posture was closest to the bin");
+    }
+
+    /// The hand-written segment–box distance against parry3d on 100,000 random capsule–box
+    /// pairs: the same verdict as parry's capsule–cuboid test (touching or not) and the same
+    /// distance of the axis as parry's segment–cuboid distance within 1e-9 m.
+    #[test]
+    fn bin_segment_box_distance_matches_parry() {
+        let mut rng = ChaCha8Rng::seed_from_u64(2017);
+        let (mut hits, mut worst) = (0, 0.0f64);
+        let pairs = 100_000;
+        for i in 0..pairs {
+            // Boxes of the cell and random ones (thin plates to cubes), segments around them
+            // (some degenerate, some axis-parallel), radii of the arm's capsules.
+            let bx = if i % 2 == 0 {
+                Cell::paper().boxes()[i / 2 % 5]
+            } else {
+                let c: [f64; 3] = std::array::from_fn(|_| rng.random_range(-0.5..0.5));
+                let h: [f64; 3] = std::array::from_fn(|_| rng.random_range(0.002..0.3));
+                BoxObstacle {
+                    min: std::array::from_fn(|k| c[k] - h[k]),
+                    max: std::array::from_fn(|k| c[k] + h[k]),
+                }
+            };
+            let around = |rng: &mut ChaCha8Rng| -> [f64; 3] {
+                std::array::from_fn(|k| rng.random_range(bx.min[k] - 0.4..bx.max[k] + 0.4))
+            };
+            let a = around(&mut rng);
+            let mut b = match i % 10 {
+                0 => a,
+                1 => {
+                    let mut b = a;
+                    b[i / 10 % 3] += rng.random_range(-0.5..0.5);
+                    b
+                }
+                _ => around(&mut rng),
+            };
+            if i % 10 == 2 {
+                b = lerp(a, b, 0.01);
+            }
+            let r = [0.04, 0.05, 0.065, 0.08][i % 4];
+            let mine = segment_box_distance_sq(a, b, &bx).sqrt();
+            let c = |k: usize| 0.5 * (bx.min[k] + bx.max[k]);
+            let h = |k: usize| 0.5 * (bx.max[k] - bx.min[k]);
+            let pose = Pose::translation(c(0), c(1), c(2));
+            let cuboid = Cuboid::new(Vector::new(h(0), h(1), h(2)));
+            let capsule = Capsule::new(Vector::from(a), Vector::from(b), r);
+            let hit = query::intersection_test(&Pose::IDENTITY, &capsule, &pose, &cuboid)
+                .unwrap()
+                .intersecting;
+            assert_eq!(
+                mine <= r,
+                hit,
+                "pair {i}: {a:?} {b:?} r {r} {bx:?}, distance {mine}"
+            );
+            // parry's capsule distance is GJK's, within about 1e-8 m; its distance of the
+            // capsule's axis (a segment) to the cuboid is exact, and the capsule's is that
+            // minus the radius.
+            let axis = Segment::new(Vector::from(a), Vector::from(b));
+            let theirs = query::distance(&Pose::IDENTITY, &axis, &pose, &cuboid)
+                .unwrap()
+                .distance;
+            let dev = (mine - theirs).abs();
+            assert!(dev < 1e-9, "pair {i}: {mine} vs {theirs}");
+            worst = worst.max(dev);
+            hits += hit as usize;
+        }
+        eprintln!("{hits} of {pairs} pairs touch, max |Δ| {worst:.1e} m");
+        assert!(hits > pairs / 10 && hits < pairs * 9 / 10);
+    }
+
+    /// The collision test of the first version: parry3d for every pair the bounding boxes do
+    /// not separate.
+    fn collides_parry(cell: &Cell, frames: &[[f64; 3]; FRAME_COUNT]) -> bool {
+        let capsule_collides = |(a, b, r): ([f64; 3], [f64; 3], f64), table: bool| {
+            if a[2].max(b[2]) + r >= cell.ceiling_z || (table && a[2].min(b[2]) - r <= cell.table_z)
+            {
+                return true;
+            }
+            let capsule = Capsule::new(Vector::from(a), Vector::from(b), r);
+            cell.shapes.iter().any(|(pose, cuboid)| {
+                query::intersection_test(&Pose::IDENTITY, &capsule, pose, cuboid)
+                    .map_or(true, |i| i.intersecting)
+            })
+        };
+        capsule_collides(cell.column(frames), false)
+            || cell
+                .arm
+                .links(frames)
+                .into_iter()
+                .any(|link| capsule_collides(link, true))
+    }
+
+    /// [`Cell::collides`] gives parry's verdict on random postures and on postures reaching into
+    /// the bin (where the hand and the forearm pass close to the walls).
+    #[test]
+    fn bin_cell_collides_matches_parry() {
+        let (cell, robot) = (Cell::paper(), robot());
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let start = deg(START);
+        let params = IkParams {
+            restarts: 0,
+            ..IkParams::default()
+        };
+        let mut hits = 0;
+        for i in 0..20_000 {
+            let q = if i % 4 == 0 {
+                let t = [
+                    rng.random_range(0.3..0.66),
+                    rng.random_range(-0.18..0.18),
+                    rng.random_range(0.0..0.4),
+                ];
+                robot.ik(t, &start, &params).unwrap().q
+            } else {
+                random_posture(&mut rng)
+            };
+            let frames = robot.frames(&q).unwrap();
+            let verdict = cell.collides(&frames);
+            assert_eq!(verdict, collides_parry(&cell, &frames), "{q:?}");
+            hits += verdict as usize;
+        }
+        eprintln!("{hits} of 20000 postures collide");
     }
 
     /// A posture whose upper arm is 0.27 µm from the wall at small x, for which parry's

@@ -414,7 +414,10 @@ impl Plant for BinPicking {
         let feasible = within_limits(goal)
             && !self.cell.collides(&goal_frames)
             && out.chunks_exact(DOF).all(|q| {
-                within_limits(q) && self.robot.frames(q).is_ok_and(|f| !self.cell.collides(&f))
+                // Inside the limits means finite, so the unchecked kinematics are safe to use.
+                within_limits(q)
+                    && q.try_into()
+                        .is_ok_and(|q| !self.cell.collides(&self.robot.frames_unchecked(q)))
             });
         Rollout {
             outcome: tool.to_vec(),
