@@ -223,13 +223,28 @@ impl Cell {
 
     /// Whether any capsule touches or penetrates an obstacle; same pairs as [`Cell::clearance`].
     pub fn collides(&self, frames: &[[f64; 3]; FRAME_COUNT]) -> bool {
+        self.link_clearances(frames).is_none()
+    }
+
+    /// [`Cell::collides`] with, when nothing collides, a lower bound of the clearance (metres) of
+    /// each moving link (upper arm, forearm, hand): `None` exactly when [`Cell::collides`] is
+    /// true. The bounds let a rollout skip the checks of postures that move no link that far
+    /// (see `BinPicking::path_is_free`).
+    pub(super) fn link_clearances(&self, frames: &[[f64; 3]; FRAME_COUNT]) -> Option<[f64; 3]> {
         let column = self.column(frames);
-        self.capsule_collides(column, false)
-            || self
-                .arm
-                .links(frames)
-                .into_iter()
-                .any(|link| self.capsule_collides(link, true))
+        let links = self.arm.links(frames);
+        // The half-spaces first, for every capsule: they are two comparisons each and find most
+        // collisions (the elbow in the ceiling, the hand in the table) before any box is tried.
+        let column_clear = self.half_space_clearance(column, false)?;
+        let mut clear = [0.0; 3];
+        for (c, &link) in clear.iter_mut().zip(&links) {
+            *c = self.half_space_clearance(link, true)?;
+        }
+        self.box_clearance(column, column_clear)?;
+        for (c, &link) in clear.iter_mut().zip(&links) {
+            *c = self.box_clearance(link, *c)?;
+        }
+        Some(clear)
     }
 
     fn capsule_clearance(&self, (a, b, r): ([f64; 3], [f64; 3], f64), table: bool) -> f64 {
@@ -255,42 +270,93 @@ impl Cell {
         best
     }
 
-    fn capsule_collides(&self, (a, b, r): ([f64; 3], [f64; 3], f64), table: bool) -> bool {
-        if a[2].max(b[2]) + r >= self.ceiling_z || (table && a[2].min(b[2]) - r <= self.table_z) {
-            return true;
+    /// `None` if the capsule `(a, b, r)` touches an obstacle (the table only if `table`), else
+    /// a lower bound of its clearance in metres: exact for the half-spaces and the boxes near
+    /// it, the gap between bounding boxes for the others.
+    /// `None` if the capsule `(a, b, r)` touches the ceiling or (if `table`) the table, else its
+    /// distance from them in metres.
+    #[inline]
+    fn half_space_clearance(
+        &self,
+        (a, b, r): ([f64; 3], [f64; 3], f64),
+        table: bool,
+    ) -> Option<f64> {
+        let (top, bottom) = (a[2].max(b[2]) + r, a[2].min(b[2]) - r);
+        if top >= self.ceiling_z || (table && bottom <= self.table_z) {
+            return None;
         }
-        let lo: [f64; 3] = std::array::from_fn(|k| a[k].min(b[k]) - r);
-        let hi: [f64; 3] = std::array::from_fn(|k| a[k].max(b[k]) + r);
+        let clear = self.ceiling_z - top;
+        Some(if table {
+            clear.min(bottom - self.table_z)
+        } else {
+            clear
+        })
+    }
+
+    /// `None` if the capsule `(a, b, r)` touches a box of the bin, else the smaller of `clear`
+    /// and a lower bound of its distance from the boxes in metres: exact for the boxes near it,
+    /// the gap between bounding boxes for the others.
+    fn box_clearance(&self, (a, b, r): ([f64; 3], [f64; 3], f64), clear: f64) -> Option<f64> {
+        // The axis's bounding box, and the capsule's.
+        let (amin, amax): ([f64; 3], [f64; 3]) = (
+            std::array::from_fn(|k| a[k].min(b[k])),
+            std::array::from_fn(|k| a[k].max(b[k])),
+        );
+        let lo: [f64; 3] = std::array::from_fn(|k| amin[k] - r);
+        let hi: [f64; 3] = std::array::from_fn(|k| amax[k] + r);
+        // The boxes are all at the same radius from the axis, so the smallest squared distance
+        // of the axis (exact, or a bounding-box gap below it) needs one square root at the end.
+        let clear_of = |axis_sq: f64| clear.min(axis_sq.sqrt() - r);
         // Exact rejection of the whole bin at once (every box lies in `outer`): the base column
         // and the upper arm are far from the bin in most postures.
-        if (0..3).any(|k| lo[k] > self.outer.max[k] || hi[k] < self.outer.min[k]) {
-            return false;
+        if separated(&lo, &hi, &self.outer) {
+            return Some(clear_of(gap_sq(&amin, &amax, &self.outer)));
         }
+        let mut axis_sq = f64::INFINITY;
         let mut capsule = None;
         for (bx, (pose, cuboid)) in self.boxes.iter().zip(&self.shapes) {
             // Exact rejection: the capsule's bounding box misses the obstacle.
-            if (0..3).any(|k| lo[k] > bx.max[k] || hi[k] < bx.min[k]) {
+            if separated(&lo, &hi, bx) {
+                axis_sq = axis_sq.min(gap_sq(&amin, &amax, bx));
                 continue;
             }
             // The exact distance of the axis decides unless it is within `NEAR_TOUCH` of the
             // radius; only then parry's test (the reference of every verdict) is asked.
             let d2 = segment_box_distance_sq(a, b, bx);
-            if d2 > (r + NEAR_TOUCH) * (r + NEAR_TOUCH) {
-                continue;
+            if d2 <= (r + NEAR_TOUCH) * (r + NEAR_TOUCH) {
+                if r > NEAR_TOUCH && d2 < (r - NEAR_TOUCH) * (r - NEAR_TOUCH) {
+                    return None;
+                }
+                let capsule = capsule
+                    .get_or_insert_with(|| Capsule::new(Vector::from(a), Vector::from(b), r));
+                if query::intersection_test(&Pose::IDENTITY, &*capsule, pose, cuboid)
+                    .map_or(true, |i| i.intersecting)
+                {
+                    return None;
+                }
             }
-            if r > NEAR_TOUCH && d2 < (r - NEAR_TOUCH) * (r - NEAR_TOUCH) {
-                return true;
-            }
-            let capsule =
-                capsule.get_or_insert_with(|| Capsule::new(Vector::from(a), Vector::from(b), r));
-            if query::intersection_test(&Pose::IDENTITY, &*capsule, pose, cuboid)
-                .map_or(true, |i| i.intersecting)
-            {
-                return true;
-            }
+            axis_sq = axis_sq.min(d2);
         }
-        false
+        Some(clear_of(axis_sq))
     }
+}
+
+/// Whether the box `[lo, hi]` and `bx` are apart along some axis (strictly).
+#[inline]
+fn separated(lo: &[f64; 3], hi: &[f64; 3], bx: &BoxObstacle) -> bool {
+    (0..3).any(|k| lo[k] > bx.max[k] || hi[k] < bx.min[k])
+}
+
+/// Squared distance between the box `[lo, hi]` and `bx` (0 if they overlap): a lower bound of
+/// the squared distance between anything inside them.
+#[inline]
+fn gap_sq(lo: &[f64; 3], hi: &[f64; 3], bx: &BoxObstacle) -> f64 {
+    let mut sum = 0.0;
+    for k in 0..3 {
+        let e = (lo[k] - bx.max[k]).max(bx.min[k] - hi[k]).max(0.0);
+        sum += e * e;
+    }
+    sum
 }
 
 /// Band around a capsule's radius, in metres, in which [`Cell::collides`] leaves the verdict to
@@ -693,6 +759,15 @@ mod tests {
             let verdict = cell.collides(&frames);
             assert_eq!(verdict, collides_parry(&cell, &frames), "{q:?}");
             hits += verdict as usize;
+            // The clearances that let rollouts skip checks are lower bounds (parry's distances
+            // are GJK's, within about 1e-8 m).
+            if let Some(bounds) = cell.link_clearances(&frames) {
+                for (link, bound) in cell.arm.links(&frames).into_iter().zip(bounds) {
+                    let exact = cell.capsule_clearance(link, true);
+                    assert!(bound <= exact + 1e-7, "{q:?}: {bound} > {exact}");
+                    assert!(bound > 0.0);
+                }
+            }
         }
         eprintln!("{hits} of 20000 postures collide");
     }

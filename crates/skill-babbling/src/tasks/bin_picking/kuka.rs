@@ -92,6 +92,26 @@ pub fn check_posture(q: &[f64]) -> Result<()> {
     Ok(())
 }
 
+/// Lever arms of a point fixed to frame `m` (1..=7) at most `extra` metres from that frame's
+/// origin: entry i bounds, in metres, the point's distance from the axis of joint i + 1 in every
+/// posture, so that turning that joint by Δ moves the point by at most `|Δ| ·` entry i (joints
+/// after frame m do not move it: 0).
+///
+/// From the DH table: `p − o_i = d_{i+1} z_i + a_{i+1} x_{i+1} + Σ_{k>i+1} (d_k z_{k−1} +
+/// a_k x_k) + extra`, whose first term lies along the axis, so the distance from the axis is
+/// at most `|a_{i+1}| + Σ_{k>i+1} (|d_k| + |a_k|) + extra`, whatever the angles.
+pub(super) fn lever_arms(m: usize, extra: f64) -> [f64; DOF] {
+    let mut arms = [0.0; DOF];
+    for (i, arm) in arms.iter_mut().enumerate().take(m.min(DOF)) {
+        let rest: f64 = DH[i + 1..m.min(DOF)]
+            .iter()
+            .map(|(d, a, _)| d.abs() + a.abs())
+            .sum();
+        *arm = DH[i].1.abs() + rest + extra;
+    }
+    arms
+}
+
 /// A homogeneous transform as a row-major 3×4 matrix (the last row is always `0 0 0 1`).
 type Frame = [[f64; 4]; 3];
 
@@ -711,6 +731,31 @@ mod tests {
         let dev = max_deviation("kuka_lwr4_fk_flange.csv", |q| robot.flange(q).unwrap());
         eprintln!("max flange deviation: {:.3} mm", dev * 1e3);
         assert!(dev < 1e-3, "deviation {dev} m");
+    }
+
+    /// Turning one joint moves the elbow, the wrist and the tool point by at most the joint's
+    /// change times their lever arms.
+    #[test]
+    fn kuka_lever_arms_bound_the_motion_of_points() {
+        assert_eq!(lever_arms(3, 0.0), [0.4, 0.4, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        let robot = Lwr4::in_cell(SHOULDER_HEIGHT).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(23);
+        let points = [(3, 0.0, 3), (5, 0.0, 5), (7, TOOL_LENGTH, FRAME_COUNT - 1)];
+        for _ in 0..2000 {
+            let q = random_posture(&mut rng);
+            let j = rng.random_range(0..DOF);
+            let mut q2 = q;
+            q2[j] = rng.random_range(JOINT_LIMITS[j].0..JOINT_LIMITS[j].1);
+            let (f, f2) = (robot.frames_unchecked(&q), robot.frames_unchecked(&q2));
+            for (m, extra, index) in points {
+                let moved = norm(sub(f2[index], f[index]));
+                let bound = (q2[j] - q[j]).abs() * lever_arms(m, extra)[j];
+                assert!(
+                    moved <= bound + 1e-12,
+                    "frame {m}, joint {j}: {moved} > {bound}"
+                );
+            }
+        }
     }
 
     #[test]

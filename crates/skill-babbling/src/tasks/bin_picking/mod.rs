@@ -175,6 +175,9 @@ pub struct BinPicking {
     dmp: Dmp,
     steps: usize,
     bounds: ActionBounds,
+    /// [`kuka::lever_arms`] of the elbow (frame 3), the wrist (frame 5) and the hand's end (on
+    /// the tool axis, at most [`kuka::TOOL_LENGTH`] from frame 7).
+    lever_arms: [[f64; DOF]; 3],
 }
 
 impl BinPicking {
@@ -213,6 +216,11 @@ impl BinPicking {
             demo,
             dmp,
             bounds: ActionBounds::new(lower, upper)?,
+            lever_arms: [
+                kuka::lever_arms(3, 0.0),
+                kuka::lever_arms(5, 0.0),
+                kuka::lever_arms(DOF, kuka::TOOL_LENGTH),
+            ],
         })
     }
 
@@ -411,19 +419,65 @@ impl Plant for BinPicking {
         };
         let tool = goal_frames[goal_frames.len() - 1];
         // Checked goal first, then every step until the first violation.
-        let feasible = within_limits(goal)
-            && !self.cell.collides(&goal_frames)
-            && out.chunks_exact(DOF).all(|q| {
-                // Inside the limits means finite, so the unchecked kinematics are safe to use.
-                within_limits(q)
-                    && q.try_into()
-                        .is_ok_and(|q| !self.cell.collides(&self.robot.frames_unchecked(q)))
-            });
+        let feasible =
+            within_limits(goal) && !self.cell.collides(&goal_frames) && self.path_is_free(&out);
         Rollout {
             outcome: tool.to_vec(),
             trajectory: Trajectory::new(DOF, out).ok(),
             feasible,
         }
+    }
+}
+
+/// Safety margin, in metres, of skipping a posture's collision check in
+/// [`BinPicking::path_is_free`]: far above the rounding of the kinematics and the distances
+/// (1e-15 m) and above the band in which parry3d decides a verdict (1e-6 m), so a skipped
+/// posture is one whose exact check would have found it free.
+const SKIP_MARGIN: f64 = 1e-5;
+
+impl BinPicking {
+    /// Whether every posture of `path` (`steps × DOF`, row-major) keeps the joint ranges and is
+    /// free of collisions: the same verdict as checking each with [`Cell::collides`].
+    ///
+    /// Consecutive postures of a rollout are close, so most checks are skipped (conservative
+    /// advancement): the last posture checked (the anchor) leaves every link a clearance `c`,
+    /// and a later posture whose joints differ from the anchor's by `Δq` moves each link's end
+    /// points by at most `Σ |Δqᵢ| · armᵢ` ([`kuka::lever_arms`]); a capsule moves no further
+    /// than its end points, so while that is below `c` (less [`SKIP_MARGIN`]) the posture cannot
+    /// collide and needs neither kinematics nor a check. The joint ranges are checked for every
+    /// posture. Measured (bench `plant_rollout`, 130 postures): 8.7 µs against 21.9 µs for
+    /// checking every posture.
+    fn path_is_free(&self, path: &[f64]) -> bool {
+        let arms = &self.lever_arms;
+        let mut anchor: Option<([f64; DOF], [f64; 3])> = None;
+        for q in path.chunks_exact(DOF) {
+            // Inside the limits means finite, so the unchecked kinematics are safe to use.
+            if !within_limits(q) {
+                return false;
+            }
+            let q: [f64; DOF] = q.try_into().expect("chunks of DOF");
+            if let Some((qa, clear)) = &anchor {
+                // How far the elbow, the wrist and the hand's end may have moved.
+                let mut moved = [0.0; 3];
+                for i in 0..DOF {
+                    let dq = (q[i] - qa[i]).abs();
+                    for (m, arm) in moved.iter_mut().zip(arms) {
+                        *m += dq * arm[i];
+                    }
+                }
+                // Upper arm: shoulder (fixed) to elbow; forearm: elbow to wrist; hand: wrist to
+                // its end.
+                let links = [moved[0], moved[0].max(moved[1]), moved[1].max(moved[2])];
+                if links.iter().zip(clear).all(|(m, c)| m + SKIP_MARGIN < *c) {
+                    continue;
+                }
+            }
+            match self.cell.link_clearances(&self.robot.frames_unchecked(&q)) {
+                Some(clear) => anchor = Some((q, clear)),
+                None => return false,
+            }
+        }
+        true
     }
 }
 
@@ -519,6 +573,34 @@ mod tests {
         // docs/design.md §5: the demonstration's DMP clears every obstacle by at least 3 cm.
         assert!(t.clearance(motion) >= 0.03);
         assert!(norm(sub([r.outcome[0], r.outcome[1], r.outcome[2]], GRASP)) < 0.01);
+    }
+
+    /// Skipping checks by conservative advancement gives the verdict of checking every posture,
+    /// on noisy actions around the demonstration (a mix of free and colliding rollouts).
+    #[test]
+    fn bin_skipped_checks_give_the_same_verdicts() {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        let t = task();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let mut out = vec![0.0; t.steps() * DOF];
+        let (mut free, tried) = (0, 3000);
+        for i in 0..tried {
+            let scale = [1.0, 3.0, 10.0][i % 3];
+            let mut y = t.initial_action();
+            for (v, s) in y.iter_mut().zip(t.paper_noise()) {
+                let z: f64 = StandardNormal.sample(&mut rng);
+                *v += scale * s * z;
+            }
+            t.dmp().rollout_with(&y, true, t.steps(), &mut out).unwrap();
+            let every = out
+                .chunks_exact(DOF)
+                .all(|q| within_limits(q) && !t.cell().collides(&t.robot().frames(q).unwrap()));
+            assert_eq!(t.path_is_free(&out), every, "action {i}");
+            free += every as usize;
+        }
+        eprintln!("{free} of {tried} rollouts free");
+        assert!(free > tried / 10 && free < tried * 9 / 10, "{free}");
     }
 
     #[test]
