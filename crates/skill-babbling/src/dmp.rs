@@ -366,6 +366,48 @@ impl Dmp {
         Ok(())
     }
 
+    /// [`Dmp::rollout_with`] for several actions at once: `thetas` holds R parameter vectors
+    /// row-major, `outs` R buffers of `steps × D` each. The same bits as R calls of
+    /// [`Dmp::rollout_with`], faster for few dimensions: the lanes of [`Dmp::integrate_many`]
+    /// hold the dimensions of several actions.
+    pub fn rollout_batch_with(
+        &self,
+        thetas: &[f64],
+        with_goal: bool,
+        steps: usize,
+        outs: &mut [Vec<f64>],
+    ) -> Result<()> {
+        let n = self.n_parameters(with_goal);
+        if thetas.len() != n * outs.len() {
+            return Err(Error::dimension(
+                "DMP parameters (R × parameters)",
+                n * outs.len(),
+                thetas.len(),
+            ));
+        }
+        for out in outs.iter() {
+            self.check_out(steps, out)?;
+        }
+        let w = self.dim * self.basis();
+        // Blocks of a few actions keep the job list on the stack.
+        const BATCH: usize = 16;
+        for (thetas, outs) in thetas.chunks(n * BATCH).zip(outs.chunks_mut(BATCH)) {
+            let mut jobs: [(&[f64], &[f64], &mut [f64]); BATCH] =
+                std::array::from_fn(|_| (&[][..], &[][..], &mut [][..]));
+            let count = outs.len();
+            for ((job, theta), out) in jobs.iter_mut().zip(thetas.chunks_exact(n)).zip(outs) {
+                let goal = if with_goal {
+                    &theta[w..]
+                } else {
+                    &self.goal[..]
+                };
+                *job = (&theta[..w], goal, &mut out[..]);
+            }
+            self.integrate_many(&mut jobs[..count], steps);
+        }
+        Ok(())
+    }
+
     fn check_theta(&self, theta: &[f64], with_goal: bool) -> Result<()> {
         let n = self.n_parameters(with_goal);
         if theta.len() != n {
@@ -385,7 +427,8 @@ impl Dmp {
         Ok(())
     }
 
-    /// The recurrence of the [module docs](self), in blocks of up to [`LANES`] dimensions.
+    /// The recurrence of the [module docs](self), in blocks of up to [`SINGLE_LANES`]
+    /// dimensions.
     ///
     /// The dimensions are uncoupled, so a block's states live in registers and need no scratch
     /// memory. Each dimension's step is one long chain of dependent operations, so stepping a
@@ -393,15 +436,17 @@ impl Dmp {
     /// with `1/τ`: the same bits for τ = 1, a rounding apart otherwise, and without a
     /// division's latency in the chain. Together 1.8× faster than one dimension after the
     /// other with a division (measured for D = 2, G = 10, 180 steps: 1.6 µs against 2.9 µs).
+    /// For one action this stays faster than [`Dmp::integrate_many`] (1.7 µs against 3.0 µs
+    /// for D = 2, whose 8 lanes would mostly idle).
     fn integrate(&self, weights: &[f64], goal: &[f64], steps: usize, out: &mut [f64]) {
         let (d, g) = (self.dim, self.basis());
         let (kappa, delta) = (self.params.kappa, self.delta);
         let inv_tau = 1.0 / self.params.tau;
         let table_steps = self.table.len() / g;
         let scale = -0.5 / (self.width * self.width);
-        for first in (0..d).step_by(LANES) {
-            let lanes = LANES.min(d - first);
-            let (mut u, mut v) = ([0.0; LANES], [0.0; LANES]);
+        for first in (0..d).step_by(SINGLE_LANES) {
+            let lanes = SINGLE_LANES.min(d - first);
+            let (mut u, mut v) = ([0.0; SINGLE_LANES], [0.0; SINGLE_LANES]);
             u[..lanes].copy_from_slice(&self.start[first..first + lanes]);
             for j in 0..steps {
                 let phase = if j < table_steps { 1.0 } else { self.phase(j) };
@@ -426,11 +471,100 @@ impl Dmp {
             }
         }
     }
+
+    /// The recurrence of the [module docs](self) for several actions `(weights, goal, out)`,
+    /// their dimensions stepped side by side in blocks of [`LANES`].
+    ///
+    /// Every dimension of every action is an uncoupled chain of dependent operations. A block
+    /// keeps its lanes' states, goals and weights (basis-major) in fixed arrays, so that each
+    /// step is a few vector operations over all lanes: the perturbation `p = w · φ(c_j)` of
+    /// every lane summed in the order of a dot product (the same bits), then the update. A
+    /// batch fills the lanes with the dimensions of several actions (the 2-D via-point task:
+    /// 4 actions a block); unused lanes step zeros. `/ τ` is a product with `1/τ`: the same
+    /// bits for τ = 1, a rounding apart otherwise, and without a division's latency in the
+    /// chain. Measured (one thread): a via-point episode's 20 rollouts of 180 steps in 2
+    /// dimensions take about 13 µs less than one at a time ([`Dmp::integrate`]).
+    fn integrate_many(&self, jobs: &mut [(&[f64], &[f64], &mut [f64])], steps: usize) {
+        let (d, g) = (self.dim, self.basis());
+        let (kappa, delta) = (self.params.kappa, self.delta);
+        let inv_tau = 1.0 / self.params.tau;
+        let table_steps = self.table.len() / g;
+        let scale = -0.5 / (self.width * self.width);
+        // `dot`'s empty sum, the start of every perturbation's sum (−0.0 or 0.0 as `Sum` has it).
+        let zero: f64 = std::iter::empty::<f64>().sum();
+        let lanes_total = jobs.len() * d;
+        for first in (0..lanes_total).step_by(LANES) {
+            let lanes = LANES.min(lanes_total - first);
+            // Lane l is dimension `l_dim[l]` of action `l_job[l]`.
+            let l_job: [usize; LANES] = std::array::from_fn(|l| (first + l.min(lanes - 1)) / d);
+            let l_dim: [usize; LANES] = std::array::from_fn(|l| (first + l.min(lanes - 1)) % d);
+            let (mut u, mut v, mut goal) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
+            // Weights basis-major: wt[i][l] is lane l's weight of basis function i.
+            let mut wt = [[0.0; LANES]; MAX_BASIS_LANES];
+            let basis_major = g <= MAX_BASIS_LANES;
+            for l in 0..lanes {
+                let (weights, goals, _) = &jobs[l_job[l]];
+                u[l] = self.start[l_dim[l]];
+                goal[l] = goals[l_dim[l]];
+                if basis_major {
+                    for i in 0..g {
+                        wt[i][l] = weights[l_dim[l] * g + i];
+                    }
+                }
+            }
+            for j in 0..steps {
+                for l in 0..lanes {
+                    jobs[l_job[l]].2[j * d + l_dim[l]] = u[l];
+                }
+                let mut p = [zero; LANES];
+                if j < table_steps && basis_major {
+                    for (f, w) in self.table[j * g..(j + 1) * g].iter().zip(&wt) {
+                        for l in 0..LANES {
+                            p[l] += w[l] * f;
+                        }
+                    }
+                } else {
+                    let phase = self.phase(j);
+                    for l in 0..lanes {
+                        let w = &jobs[l_job[l]].0[l_dim[l] * g..(l_dim[l] + 1) * g];
+                        p[l] = if j < table_steps {
+                            dot(w, &self.table[j * g..(j + 1) * g])
+                        } else if phase > 0.0 {
+                            w.iter()
+                                .zip(&self.centres)
+                                .map(|(w, b)| w * (scale * (phase - b) * (phase - b)).exp())
+                                .sum()
+                        } else {
+                            0.0
+                        };
+                    }
+                }
+                for l in 0..LANES {
+                    let a = (kappa * (goal[l] - u[l]) - delta * v[l] + p[l]) * inv_tau;
+                    v[l] += a;
+                    u[l] += v[l];
+                }
+            }
+        }
+    }
 }
 
-/// Dimensions a rollout steps side by side (see [`Dmp::integrate`]); 4 covers the 2-D via-point
-/// task in one block and the 7 joints of bin picking in two.
-const LANES: usize = 4;
+/// Basis functions up to which [`Dmp::integrate_many`] keeps a block's weights in a fixed
+/// array (the paper: G = 10); more take the slower path of one dot product per lane.
+const MAX_BASIS_LANES: usize = 32;
+
+/// Dot product of two equally long slices.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Dimensions of several actions a batch steps side by side (see [`Dmp::integrate_many`]): 4
+/// actions of the 2-D via-point task in one block.
+const LANES: usize = 8;
+
+/// Dimensions one action's rollout steps side by side (see [`Dmp::integrate`]): the 2-D
+/// via-point task in one block, the 7 joints of bin picking in two.
+const SINGLE_LANES: usize = 4;
 
 /// `p*_j = τ a*_j − κ (g − u_j) + δ v*_j` in dimension `d`: the perturbation that makes the
 /// rollout's update from the demonstrated state `(u_j, v*_j)` land exactly on `u_{j+1}`
@@ -449,11 +583,6 @@ fn fit_target(
     };
     let v_next = demo[j + 1][d] - demo[j][d];
     tau * (v_next - v) - kappa * (goal[d] - demo[j][d]) + delta * v
-}
-
-/// Dot product of two equally long slices.
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// Jerk `J = Σ_k ‖u_k − 3u_{k−1} + 3u_{k−2} − u_{k−3}‖` (the third difference Δ³u) over the
@@ -762,6 +891,79 @@ mod tests {
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0, f64::max);
             assert!(worst < 1e-9, "τ = {}: {worst:e}", params.tau);
+        }
+    }
+
+    /// The rollout of the first version, four dimensions side by side, each perturbation a
+    /// `dot` of the step's row of activations.
+    fn previous_rollout(dmp: &Dmp, weights: &[f64], goal: &[f64], steps: usize) -> Vec<f64> {
+        const LANES: usize = 4;
+        let (d, g) = (dmp.dim, dmp.basis());
+        let mut out = vec![0.0; steps * d];
+        let (kappa, delta) = (dmp.params.kappa, dmp.delta);
+        let inv_tau = 1.0 / dmp.params.tau;
+        let table_steps = dmp.table.len() / g;
+        let scale = -0.5 / (dmp.width * dmp.width);
+        for first in (0..d).step_by(LANES) {
+            let lanes = LANES.min(d - first);
+            let (mut u, mut v) = ([0.0; LANES], [0.0; LANES]);
+            u[..lanes].copy_from_slice(&dmp.start[first..first + lanes]);
+            for j in 0..steps {
+                let phase = if j < table_steps { 1.0 } else { dmp.phase(j) };
+                for l in 0..lanes {
+                    let dim = first + l;
+                    let w = &weights[dim * g..(dim + 1) * g];
+                    out[j * d + dim] = u[l];
+                    let p = if j < table_steps {
+                        dot(w, &dmp.table[j * g..(j + 1) * g])
+                    } else if phase > 0.0 {
+                        w.iter()
+                            .zip(&dmp.centres)
+                            .map(|(w, b)| w * (scale * (phase - b) * (phase - b)).exp())
+                            .sum()
+                    } else {
+                        0.0
+                    };
+                    let a = (kappa * (goal[dim] - u[l]) - delta * v[l] + p) * inv_tau;
+                    v[l] += a;
+                    u[l] += v[l];
+                }
+            }
+        }
+        out
+    }
+
+    /// Lanes stepped as vectors, and batches of actions, give bit for bit the rollouts of the first version (1, 2 and 7 dimensions, also past the table).
+    #[test]
+    fn rollouts_and_batches_are_bitwise_those_of_the_first_version() {
+        let slow = DmpParams {
+            tau: 200.0,
+            ..DmpParams::default()
+        };
+        for (params, steps) in [(DmpParams::default(), K + 30), (slow, 17_000)] {
+            for d in [1, 2, 7] {
+                let start: Vec<f64> = (0..d).map(|i| 0.3 * i as f64 - 1.0).collect();
+                let goal: Vec<f64> = (0..d).map(|i| 0.1 * i as f64).collect();
+                let dmp = Dmp::blank(&params, d, K, start, goal);
+                let n = dmp.n_parameters(true);
+                let thetas: Vec<f64> = (0..5 * n).map(|i| 0.05 * (i as f64 * 1.3).sin()).collect();
+                let mut outs = vec![vec![0.0; steps * d]; 5];
+                dmp.rollout_batch_with(&thetas, true, steps, &mut outs)
+                    .unwrap();
+                for (theta, batched) in thetas.chunks_exact(n).zip(&outs) {
+                    let w = d * dmp.basis();
+                    let old = previous_rollout(&dmp, &theta[..w], &theta[w..], steps);
+                    let mut single = vec![0.0; steps * d];
+                    dmp.rollout_with(theta, true, steps, &mut single).unwrap();
+                    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&single), bits(&old), "D = {d}, τ = {}", params.tau);
+                    assert_eq!(bits(batched), bits(&old), "D = {d}, τ = {}", params.tau);
+                }
+                assert!(
+                    dmp.rollout_batch_with(&thetas[1..], true, steps, &mut outs)
+                        .is_err()
+                );
+            }
         }
     }
 

@@ -9,8 +9,9 @@ pub mod extraction;
 
 use crate::core::{InRegion, Plant, Rollout, Softmax, SoftmaxNorm, Trajectory};
 use crate::dmp::{Dmp, DmpParams, jerk_flat};
-use crate::error::{Result, check};
+use crate::error::{Error, Result, check};
 use crate::evaluation::TestSet;
+use rayon::prelude::*;
 
 pub use demos::{DEMO_LEN, Shape, builtin_demo};
 pub use extraction::{Minimum, ViaPoint, minima, prominent_minima, speed, via_points};
@@ -180,11 +181,43 @@ impl Plant for ViaPointTask {
         {
             return Rollout::outcome(vec![f64::NAN; self.outcome_dim()]);
         }
-        let outcome = self
-            .via
-            .iter()
-            .flat_map(|v| out[v.step * d..(v.step + 1) * d].to_vec())
-            .collect();
+        self.finish(out)
+    }
+
+    /// In sequence, all R DMPs in one [`Dmp::rollout_batch_with`]: with 2 dimensions a
+    /// rollout fills only 2 of the integrator's lanes, a batch fills them with 4 actions.
+    /// The same rollouts as R calls of [`Plant::rollout`], bit for bit.
+    fn rollout_batch(&self, actions: &[f64], parallel: bool) -> Result<Vec<Rollout>> {
+        let n = self.action_dim();
+        if n == 0 || !actions.len().is_multiple_of(n) {
+            return Err(Error::dimension(
+                "actions (a multiple of the action dimension)",
+                n,
+                actions.len(),
+            ));
+        }
+        if parallel {
+            return Ok(actions
+                .par_chunks_exact(n)
+                .map(|y| self.rollout(y))
+                .collect());
+        }
+        let mut outs = vec![vec![0.0; self.steps * self.dmp.dim()]; actions.len() / n];
+        self.dmp
+            .rollout_batch_with(actions, false, self.steps, &mut outs)?;
+        Ok(outs.into_iter().map(|out| self.finish(out)).collect())
+    }
+}
+
+impl ViaPointTask {
+    /// The rollout of a motion `out` (`steps × D`): the outcome is its positions at the via
+    /// points' steps.
+    fn finish(&self, out: Vec<f64>) -> Rollout {
+        let d = self.dmp.dim();
+        let mut outcome = Vec::with_capacity(self.outcome_dim());
+        for v in &self.via {
+            outcome.extend_from_slice(&out[v.step * d..(v.step + 1) * d]);
+        }
         Rollout {
             outcome,
             trajectory: Trajectory::new(d, out).ok(),
@@ -230,6 +263,36 @@ mod tests {
             assert!(d < 0.05, "fitted DMP misses via point {i} by {d}");
         }
         assert_eq!(r.trajectory.as_ref().unwrap().steps(), 150 + EXTRA_STEPS);
+    }
+
+    /// The batched rollouts are those of one rollout at a time, bit for bit.
+    #[test]
+    fn batched_rollouts_are_single_rollouts() {
+        for shape in [Shape::Arc, Shape::M] {
+            let t = task(shape);
+            let n = t.action_dim();
+            let actions: Vec<f64> = (0..7)
+                .flat_map(|r| {
+                    let mut y = t.initial_action();
+                    for (i, v) in y.iter_mut().enumerate() {
+                        *v += 0.3 * t.dmp().std_of_weights() * ((r * n + i) as f64).sin();
+                    }
+                    y
+                })
+                .collect();
+            for parallel in [false, true] {
+                let batch = t.rollout_batch(&actions, parallel).unwrap();
+                for (y, r) in actions.chunks_exact(n).zip(&batch) {
+                    let single = t.rollout(y);
+                    assert_eq!(r.outcome, single.outcome);
+                    assert_eq!(
+                        r.trajectory.as_ref().unwrap().as_slice(),
+                        single.trajectory.as_ref().unwrap().as_slice()
+                    );
+                }
+            }
+            assert!(t.rollout_batch(&actions[1..], false).is_err());
+        }
     }
 
     #[test]
