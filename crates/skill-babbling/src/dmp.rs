@@ -368,8 +368,8 @@ impl Dmp {
 
     /// [`Dmp::rollout_with`] for several actions at once: `thetas` holds R parameter vectors
     /// row-major, `outs` R buffers of `steps × D` each. The same bits as R calls of
-    /// [`Dmp::rollout_with`], faster for few dimensions: the lanes of [`Dmp::integrate_many`]
-    /// hold the dimensions of several actions.
+    /// [`Dmp::rollout_with`], faster for few dimensions: the integrator's lanes hold the
+    /// dimensions of several actions.
     pub fn rollout_batch_with(
         &self,
         thetas: &[f64],
@@ -482,8 +482,8 @@ impl Dmp {
     /// batch fills the lanes with the dimensions of several actions (the 2-D via-point task:
     /// 4 actions a block); unused lanes step zeros. `/ τ` is a product with `1/τ`: the same
     /// bits for τ = 1, a rounding apart otherwise, and without a division's latency in the
-    /// chain. Measured (one thread): a via-point episode's 20 rollouts of 180 steps in 2
-    /// dimensions take about 13 µs less than one at a time ([`Dmp::integrate`]).
+    /// chain. Measured (one thread): a via-point episode (20 rollouts of 180 steps in 2
+    /// dimensions) takes about 13 µs less than with one rollout at a time ([`Dmp::integrate`]).
     fn integrate_many(&self, jobs: &mut [(&[f64], &[f64], &mut [f64])], steps: usize) {
         let (d, g) = (self.dim, self.basis());
         let (kappa, delta) = (self.params.kappa, self.delta);
@@ -604,7 +604,7 @@ pub fn jerk(traj: &[Vec<f64>]) -> f64 {
 ///
 /// The same operations in the same order as [`jerk`], so the same bits, but the norms of a
 /// run of steps are taken first (their square roots overlap) and summed after, in order:
-/// 0.25 µs instead of 0.42 µs for 150 samples in 2 dimensions (bench `via_points`, `jerk`).
+/// 0.39 µs instead of 0.42 µs for 150 samples in 2 dimensions (bench `via_points`, `jerk`).
 pub fn jerk_flat(samples: &[f64], dim: usize) -> f64 {
     const RUN: usize = 64;
     let steps = samples.len() / dim;

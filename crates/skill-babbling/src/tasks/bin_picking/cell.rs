@@ -4,9 +4,11 @@
 //! The robot is a chain of capsules between the points of [`Lwr4::frames`](super::kuka::Lwr4::frames)
 //! (base column, upper arm, forearm, hand); the cell is a table (the half-space below its top),
 //! a ceiling (the half-space above it) and an open bin built from five axis-aligned boxes (floor
-//! and four walls). Half-spaces are handled exactly by hand; capsule–box queries go through
-//! parry3d-f64 (`contact` for the signed distance, `intersection_test` for the yes/no test),
-//! behind an exact bounding-box rejection test. Self-collision is not checked.
+//! and four walls). Half-spaces are handled exactly by hand. The yes/no test ([`Cell::collides`])
+//! rejects by bounding boxes, then decides by an exact hand-written distance of the capsule's
+//! axis to the box, leaving to parry3d-f64's `intersection_test` only pairs within 1 µm of
+//! touching; the signed distance ([`Cell::clearance`]) goes through parry3d's `contact`.
+//! Self-collision is not checked.
 
 use parry3d_f64::math::{Pose, Vector};
 use parry3d_f64::query;
@@ -371,8 +373,10 @@ const NEAR_TOUCH: f64 = 1e-6;
 /// convex and piecewise quadratic, with pieces delimited where `p(t)` crosses one of the box's
 /// six face planes. On each piece the minimum of its quadratic, clamped to the piece, is a
 /// candidate; the smallest candidate's distance, measured from its point, is the answer.
-/// About 4× faster than parry3d's capsule–cuboid `intersection_test` (GJK) in the collision
-/// bench (130 postures: 38.6 µs with parry for every near pair; see `Cell::collides`).
+/// With it, [`Cell::collides`] checks 130 postures in 19.6 µs instead of 38.6 µs with parry's
+/// capsule–cuboid `intersection_test` (GJK) for every pair the bounding boxes do not separate
+/// (bench `collisions`, one thread; the hand-written test alone was 8.9 µs, the rest is the
+/// clearance bounds that let rollouts skip most postures).
 pub(super) fn segment_box_distance_sq(a: [f64; 3], b: [f64; 3], bx: &BoxObstacle) -> f64 {
     let d = sub(b, a);
     // Piece boundaries: 0, the crossings inside (0, 1) (at most two per axis), 1.

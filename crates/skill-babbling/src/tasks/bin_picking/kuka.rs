@@ -441,8 +441,9 @@ impl Lwr4 {
     ///
     /// The same operations in the same order as [`Lwr4::frames`], so the same bits; it keeps only
     /// the running frame instead of the whole chain. With the twists' sines and cosines
-    /// precomputed ([`TWIST`]), 130 postures take 12.9 µs instead of 22.1 µs (bench
-    /// `kinematics`, one thread).
+    /// precomputed (`TWIST`), 130 postures take 16.0 µs instead of 22.1 µs through
+    /// [`Lwr4::frames`] (bench `kinematics`, one thread); what remains is mostly the seven
+    /// sine-cosine pairs of the joint angles.
     pub fn frames_unchecked(&self, q: &[f64; DOF]) -> [[f64; 3]; FRAME_COUNT] {
         let mut points = [[0.0; 3]; FRAME_COUNT];
         let mut frame = self.base_frame();

@@ -445,8 +445,9 @@ impl BinPicking {
     /// points by at most `Σ |Δqᵢ| · armᵢ` ([`kuka::lever_arms`]); a capsule moves no further
     /// than its end points, so while that is below `c` (less [`SKIP_MARGIN`]) the posture cannot
     /// collide and needs neither kinematics nor a check. The joint ranges are checked for every
-    /// posture. Measured (bench `plant_rollout`, 130 postures): 8.7 µs against 21.9 µs for
-    /// checking every posture.
+    /// posture. Measured (bench `plant_rollout`, one thread, with the faster checks of
+    /// [`Cell::collides`]): 15.3 µs against 21.9 µs for checking every posture. (Making the
+    /// goal a second anchor, since the motion settles there, gained nothing measurable.)
     fn path_is_free(&self, path: &[f64]) -> bool {
         let arms = &self.lever_arms;
         let mut anchor: Option<([f64; DOF], [f64; 3])> = None;

@@ -59,7 +59,7 @@ pub struct ArmWorkspace {
 
 /// The test sets and the workspace sample of `arm`, from one raster. The raster of a long arm
 /// takes a while (about a minute for 1000 joints), so it stops early with
-/// [`Error::Cancelled`](crate::Error::Cancelled) once `cancel` asks.
+/// [`Error::Cancelled`] once `cancel` asks.
 pub fn paper_workspace(arm: &PlanarArm, cancel: &Cancel) -> Result<ArmWorkspace> {
     let raster = ReachRaster::new(arm, cancel)?;
     let test_sets = vec![
