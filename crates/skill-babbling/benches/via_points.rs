@@ -36,7 +36,7 @@ fn task() -> &'static ViaPointTask {
     TASK.get_or_init(|| {
         ViaPointTask::new(
             builtin_demo(Shape::Arc),
-            Shape::Arc.via_count(),
+            Some(Shape::Arc.via_count()),
             0,
             &DmpParams::default(),
         )
