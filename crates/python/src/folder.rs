@@ -33,11 +33,9 @@ struct PythonRun {
     /// The test sets, evaluated every `eval_every` episodes.
     test_sets: Vec<TestSet>,
     eval_every: u64,
-    episodes: u64,
-    patience: Option<u64>,
-    idle_limit: u64,
-    checkpoint_every: u64,
-    checkpoint_seconds: f64,
+    /// Budget and checkpoints (no snapshots).
+    #[serde(flatten)]
+    schedule: Schedule,
 }
 
 impl RunSettings for PythonRun {
@@ -51,14 +49,7 @@ impl RunSettings for PythonRun {
         }
     }
     fn schedule(&self) -> Schedule {
-        Schedule {
-            episodes: self.episodes,
-            patience: self.patience,
-            idle_limit: self.idle_limit,
-            checkpoint_every: self.checkpoint_every,
-            checkpoint_seconds: self.checkpoint_seconds,
-            snapshots: Vec::new(),
-        }
+        self.schedule.clone()
     }
     fn settings_file(&self) -> Result<(&'static str, String)> {
         let mut text = serde_json::to_string_pretty(self)
@@ -68,11 +59,9 @@ impl RunSettings for PythonRun {
     }
     fn check_unchanged(&self, saved: &Self) -> Result<()> {
         let json = |r: &PythonRun| {
-            serde_json::to_value(PythonRun {
-                episodes: 0,
-                ..r.clone()
-            })
-            .map_err(|e| Error::Config(e.to_string()))
+            let mut r = r.clone();
+            r.schedule.episodes = 0;
+            serde_json::to_value(r).map_err(|e| Error::Config(e.to_string()))
         };
         if let Some(key) = first_difference(&json(saved)?, &json(self)?, "") {
             return Err(Error::Config(format!(
@@ -289,11 +278,14 @@ pub fn run_folder<'py>(
             criteria: me.inner.criteria().into_iter().map(String::from).collect(),
             test_sets: sets,
             eval_every,
-            episodes,
-            patience,
-            idle_limit,
-            checkpoint_every,
-            checkpoint_seconds,
+            schedule: Schedule {
+                episodes,
+                patience,
+                idle_limit,
+                checkpoint_every,
+                checkpoint_seconds,
+                snapshots: Vec::new(),
+            },
         };
         (plant_arc, settings, me.failure.clone())
     };

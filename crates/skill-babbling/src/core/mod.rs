@@ -30,7 +30,7 @@ pub use exploration::{ExplorationNoise, GaussianNoise};
 pub use model::{InverseModel, Learner, Samples};
 pub use observer::{Control, Frequency, Observer, Observers};
 pub use params::{Check, Valid};
-pub use plant::{ActionBounds, Plant, Rollout, Trajectory};
+pub use plant::{ActionBounds, Plant, Rollout, Trajectory, batch_rows, rollout_each};
 pub use rows::Rows;
 pub use workspace::{InverseAge, Prototypes, SeedSelection, WorkspaceModel};
 

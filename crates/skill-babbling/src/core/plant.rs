@@ -174,23 +174,40 @@ pub trait Plant: Send + Sync {
     /// whole batch is cheaper (a simulator stepping R worlds at once, a plant in Python), or to
     /// report an error that is not a failed execution (a lost connection, an exception).
     fn rollout_batch(&self, actions: &[f64], parallel: bool) -> Result<Vec<Rollout>> {
-        let n = self.action_dim();
-        if n == 0 || !actions.len().is_multiple_of(n) {
-            return Err(Error::dimension(
-                "actions (a multiple of the action dimension)",
-                n,
-                actions.len(),
-            ));
-        }
-        Ok(if parallel {
-            actions
-                .par_chunks_exact(n)
-                .map(|y| self.rollout(y))
-                .collect()
-        } else {
-            actions.chunks_exact(n).map(|y| self.rollout(y)).collect()
-        })
+        rollout_each(self, actions, parallel)
     }
+}
+
+/// The number of rows of a batch `actions` (row-major `R × n`), or an error if it is not a
+/// whole number of actions of dimension `n`.
+pub fn batch_rows(n: usize, actions: &[f64]) -> Result<usize> {
+    if n == 0 || !actions.len().is_multiple_of(n) {
+        return Err(Error::dimension(
+            "actions (a multiple of the action dimension)",
+            n,
+            actions.len(),
+        ));
+    }
+    Ok(actions.len() / n)
+}
+
+/// [`Plant::rollout`] for each row of `actions` (row-major `R × N`), on rayon's thread pool when
+/// `parallel` is set: the default [`Plant::rollout_batch`], for overrides to fall back on.
+pub fn rollout_each<P: Plant + ?Sized>(
+    plant: &P,
+    actions: &[f64],
+    parallel: bool,
+) -> Result<Vec<Rollout>> {
+    let n = plant.action_dim();
+    batch_rows(n, actions)?;
+    Ok(if parallel {
+        actions
+            .par_chunks_exact(n)
+            .map(|y| plant.rollout(y))
+            .collect()
+    } else {
+        actions.chunks_exact(n).map(|y| plant.rollout(y)).collect()
+    })
 }
 
 macro_rules! forward_plant {

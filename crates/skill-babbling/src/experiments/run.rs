@@ -133,7 +133,7 @@ fn read_timings(t: &Timings) -> Vec<[f64; 2]> {
 }
 
 /// The episode budget and the checkpoint schedule of a run.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Schedule {
     /// Episode budget.
     pub episodes: u64,

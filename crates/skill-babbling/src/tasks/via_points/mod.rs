@@ -7,11 +7,12 @@
 pub mod demos;
 pub mod extraction;
 
-use crate::core::{InRegion, Plant, Rollout, Softmax, SoftmaxNorm, Trajectory};
+use crate::core::{
+    InRegion, Plant, Rollout, Softmax, SoftmaxNorm, Trajectory, batch_rows, rollout_each,
+};
 use crate::dmp::{Dmp, DmpParams, jerk_flat};
-use crate::error::{Error, Result, check};
+use crate::error::{Result, check};
 use crate::evaluation::TestSet;
-use rayon::prelude::*;
 
 pub use demos::{DEMO_LEN, Shape, builtin_demo};
 pub use extraction::{
@@ -226,21 +227,11 @@ impl Plant for ViaPointTask {
     /// rollout fills only 2 of the integrator's lanes, a batch fills them with 4 actions.
     /// The same rollouts as R calls of [`Plant::rollout`], bit for bit.
     fn rollout_batch(&self, actions: &[f64], parallel: bool) -> Result<Vec<Rollout>> {
-        let n = self.action_dim();
-        if n == 0 || !actions.len().is_multiple_of(n) {
-            return Err(Error::dimension(
-                "actions (a multiple of the action dimension)",
-                n,
-                actions.len(),
-            ));
-        }
         if parallel {
-            return Ok(actions
-                .par_chunks_exact(n)
-                .map(|y| self.rollout(y))
-                .collect());
+            return rollout_each(self, actions, true);
         }
-        let mut outs = vec![vec![0.0; self.steps * self.dmp.dim()]; actions.len() / n];
+        let rows = batch_rows(self.action_dim(), actions)?;
+        let mut outs = vec![vec![0.0; self.steps * self.dmp.dim()]; rows];
         self.dmp
             .rollout_batch_with(actions, false, self.steps, &mut outs)?;
         Ok(outs.into_iter().map(|out| self.finish(out)).collect())
