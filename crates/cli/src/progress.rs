@@ -130,4 +130,13 @@ impl RunMonitor for Progress {
     fn warning(&self, message: &str) {
         self.bar.suspend(|| eprintln!("warning: {message}"));
     }
+
+    fn stage(&self, what: &str) {
+        if self.bar.is_hidden() {
+            eprintln!("{what}");
+        } else {
+            self.bar.println(what);
+            self.bar.set_message(what.to_string());
+        }
+    }
 }

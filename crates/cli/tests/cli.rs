@@ -947,3 +947,97 @@ fn bin_picking_run_baseline_and_queries() {
     let _ = std::fs::remove_dir_all(&dir);
     let _ = std::fs::remove_file(&config);
 }
+
+/// The rows of a reproduction's `reproduce.json`, and every study's trial statistics.
+fn reproduction_results(dir: &Path) -> (serde_json::Value, Vec<(PathBuf, String)>) {
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("reproduce.json")).unwrap())
+            .unwrap();
+    let mut aggregates = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.file_name().is_some_and(|n| n == "aggregate.json") {
+                let rel = p.strip_prefix(dir).unwrap().to_path_buf();
+                aggregates.push((rel, std::fs::read_to_string(&p).unwrap()));
+            }
+        }
+    }
+    aggregates.sort();
+    (r["rows"].clone(), aggregates)
+}
+
+/// `reproduce --quick` runs every study of the paper, draws every figure and writes both
+/// reports; stopped by a Ctrl-C in its middle and resumed, it gives the same numbers as an
+/// uninterrupted run.
+#[test]
+fn reproduce_writes_the_report_and_resumes_after_ctrl_c() {
+    let (a, b) = (tmp("reproduce-a"), tmp("reproduce-b"));
+    let (sa, sb) = (a.to_str().unwrap(), b.to_str().unwrap());
+    let r = run(&["reproduce", "--quick", "--no-lasa", "--out", sa]);
+    assert!(r.status.success(), "{}", stderr(&r));
+    let md = std::fs::read_to_string(a.join("REPORT.md")).unwrap();
+    for needle in [
+        "## Sect. 4.1",
+        "## Sect. 4.2",
+        "## Sect. 4.3",
+        "## Sect. 5.2",
+        "## Sect. 5.3",
+        "1.84 cm (one run)",
+        "| 17 % |",
+        "## Where this implementation differs from the paper",
+        "## Time and memory per study",
+        "Not run: `via-lasa-angle`",
+    ] {
+        assert!(md.contains(needle), "`{needle}` missing from REPORT.md");
+    }
+    assert!(!md.contains("NaN"), "{md}");
+    let html = std::fs::read_to_string(a.join("report.html")).unwrap();
+    // Figs. 3/4 (two starts), 5/6, 7, 8, 9, 10, 11, 12, 13 and 14, embedded.
+    assert_eq!(html.matches("src=\"data:image/png;base64,").count(), 11);
+    assert!(html.contains("<table>"));
+    let rows = reproduction_results(&a).0;
+    assert!(rows.as_array().unwrap().len() > 20, "{rows}");
+
+    // A second run into the same folder is refused; --resume keeps what is there.
+    let again = run(&["reproduce", "--quick", "--no-lasa", "--out", sa]);
+    assert_rejected(
+        &again,
+        &["already holds a reproduction", "--resume", "--force"],
+    );
+
+    let mut child = bin()
+        .args(["reproduce", "--quick", "--no-lasa", "--out", sb])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = std::time::Instant::now();
+    // Stop it in the scaling study, after some of its trials have checkpointed.
+    while !b
+        .join("scaling/llm/dof10/trial-01/checkpoint.json")
+        .exists()
+    {
+        assert!(
+            started.elapsed().as_secs() < 120,
+            "no scaling checkpoint after 120 s"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    let killed = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let status = wait_at_most(&mut child, std::time::Duration::from_secs(60), "reproduce");
+    assert_eq!(status.code(), Some(130), "exit status {status:?}");
+    assert!(!b.join("reproduce.json").exists());
+    let r = run(&["reproduce", "--quick", "--no-lasa", "--out", sb, "--resume"]);
+    assert!(r.status.success(), "{}", stderr(&r));
+    assert_eq!(reproduction_results(&a), reproduction_results(&b));
+    std::fs::remove_dir_all(&a).unwrap();
+    std::fs::remove_dir_all(&b).unwrap();
+}

@@ -19,6 +19,11 @@ pub trait WorkspaceModel: Send + Sync {
     fn prototype(&self, i: usize) -> &[f64];
     /// Age of prototype `i`: 1 when added, +1 each time it served as seed.
     fn age(&self, i: usize) -> u64;
+    /// The ages of all prototypes, in order: borrowed where the model stores them so, which
+    /// spares seed selection one virtual call per prototype (thousands in 6-D task spaces).
+    fn all_ages(&self) -> std::borrow::Cow<'_, [u64]> {
+        (0..self.len()).map(|i| self.age(i)).collect()
+    }
     /// Records that prototype `i` served as exploration seed.
     fn visit(&mut self, i: usize);
     /// Undoes one [`WorkspaceModel::visit`] of prototype `i` (a withdrawn proposal).
@@ -76,6 +81,19 @@ impl Prototypes {
             .sqrt()
     }
 
+    /// Whether some prototype lies within γ of `x`: exactly `nearest_distance(x) <= γ`, as the
+    /// square root is monotonic, but it stops at the first such prototype. Newest first: seeds
+    /// favour young prototypes (7), so outcomes mostly land near recent ones. With thousands
+    /// of prototypes (a 6-D via-point task grows to 11,000) the full scan was most of an episode.
+    fn within_radius(&self, x: &[f64]) -> bool {
+        // Squared distances above this bound cannot have a root ≤ γ; it spares most roots.
+        let bound = self.radius * self.radius * (1.0 + 8.0 * f64::EPSILON);
+        self.centres.chunks_exact(self.dim).rev().any(|c| {
+            let d2: f64 = c.iter().zip(x).map(|(a, b)| (a - b) * (a - b)).sum();
+            d2 <= bound && d2.sqrt() <= self.radius
+        })
+    }
+
     /// Adds `x` as a prototype regardless of distance (used for the initial outcome).
     pub fn insert(&mut self, x: &[f64]) -> Result<()> {
         if x.len() != self.dim {
@@ -101,6 +119,9 @@ impl WorkspaceModel for Prototypes {
     fn age(&self, i: usize) -> u64 {
         self.ages[i]
     }
+    fn all_ages(&self) -> std::borrow::Cow<'_, [u64]> {
+        std::borrow::Cow::Borrowed(&self.ages)
+    }
     fn visit(&mut self, i: usize) {
         self.ages[i] += 1;
     }
@@ -108,10 +129,7 @@ impl WorkspaceModel for Prototypes {
         self.ages[i] = self.ages[i].saturating_sub(1).max(1);
     }
     fn integrate(&mut self, x: &[f64]) -> bool {
-        if x.len() != self.dim
-            || x.iter().any(|v| !v.is_finite())
-            || self.nearest_distance(x) <= self.radius
-        {
+        if x.len() != self.dim || x.iter().any(|v| !v.is_finite()) || self.within_radius(x) {
             return false;
         }
         self.centres.extend_from_slice(x);
@@ -119,7 +137,7 @@ impl WorkspaceModel for Prototypes {
         true
     }
     fn contains(&self, x: &[f64]) -> bool {
-        x.len() == self.dim && self.nearest_distance(x) <= self.radius
+        x.len() == self.dim && self.within_radius(x)
     }
     fn check(&self) -> Result<()> {
         check::at_least("workspace dimension", self.dim, 1)?;
@@ -163,11 +181,12 @@ impl InverseAge {
 
 impl SeedSelection for InverseAge {
     fn select(&self, workspace: &dyn WorkspaceModel, rng: &mut BabbleRng) -> usize {
-        let n = workspace.len();
-        let total: f64 = (0..n).map(|i| 1.0 / workspace.age(i) as f64).sum();
+        let ages = workspace.all_ages();
+        let n = ages.len();
+        let total: f64 = ages.iter().map(|&a| 1.0 / a as f64).sum();
         let mut u = rng.random::<f64>() * total;
-        for i in 0..n {
-            u -= 1.0 / workspace.age(i) as f64;
+        for (i, &a) in ages.iter().enumerate() {
+            u -= 1.0 / a as f64;
             if u < 0.0 {
                 return i;
             }
@@ -198,6 +217,39 @@ mod tests {
         assert_eq!(ws.ages(), &[1, 1, 1]);
         assert!(ws.contains(&[0.05, -0.25]));
         assert!(!ws.contains(&[0.5, 0.5]));
+    }
+
+    /// The early-exit scan decides exactly as the full one, also within rounding of γ.
+    #[test]
+    fn early_exit_agrees_with_the_nearest_distance() {
+        let mut rng = BabbleRng::seed_from_u64(7);
+        let gamma = 0.1;
+        let mut ws = Prototypes::new(6, gamma).unwrap();
+        for _ in 0..500 {
+            let c: Vec<f64> = (0..6).map(|_| rng.random::<f64>()).collect();
+            ws.insert(&c).unwrap();
+        }
+        let mut inside = 0;
+        for k in 0..20_000 {
+            // Half the points within a few ulps of γ from a prototype, in a random direction.
+            let base = ws.prototype(k % 500).to_vec();
+            let dir: Vec<f64> = (0..6).map(|_| rng.random::<f64>() - 0.5).collect();
+            let norm = dir.iter().map(|d| d * d).sum::<f64>().sqrt();
+            let r = if k % 2 == 0 {
+                gamma * (1.0 + (rng.random::<f64>() - 0.5) * 1e-15)
+            } else {
+                rng.random::<f64>() * 0.3
+            };
+            let x: Vec<f64> = base
+                .iter()
+                .zip(&dir)
+                .map(|(b, d)| b + r * d / norm)
+                .collect();
+            let full = ws.nearest_distance(&x) <= gamma;
+            assert_eq!(ws.contains(&x), full, "{x:?}");
+            inside += full as usize;
+        }
+        assert!((5_000..19_000).contains(&inside), "{inside}");
     }
 
     #[test]

@@ -8,6 +8,7 @@
 pub mod config;
 pub mod experiment;
 pub mod files;
+pub mod reproduce;
 pub mod run;
 pub mod scaling;
 pub mod skill;

@@ -35,6 +35,8 @@ pub trait RunMonitor: Send + Sync {
     /// Something the user should know that does not stop the run (a run that may outgrow the
     /// memory).
     fn warning(&self, _message: &str) {}
+    /// A longer job (`reproduce`) begins its next stage, `what` (e.g. a study's title).
+    fn stage(&self, _what: &str) {}
 }
 
 /// How to run: where, and whether to continue or overwrite.

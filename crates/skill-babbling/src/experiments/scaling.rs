@@ -6,6 +6,7 @@ use super::config::Config;
 use super::files::{write_atomic, write_json};
 use super::trials::{self, PlannedRun, Spread, TrialsOptions, TrialsPlan};
 use crate::error::{Error, Result};
+use crate::evaluation::Evaluation;
 use crate::learners::LearnerKind;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -252,33 +253,58 @@ pub fn run_scaling(
 
 /// The thresholds of the trials in `dir` (folders `trial-01` …).
 fn thresholds(dir: &Path, dof: usize, trials: usize) -> Result<DofResult> {
-    let mut err = Vec::new();
-    let mut cov = Vec::new();
-    for i in 0..trials {
-        let evals = trials::evaluations(&dir.join(format!("trial-{:02}", i + 1)))?;
-        err.push(
-            evals
+    let runs: Vec<PathBuf> = (0..trials)
+        .map(|i| dir.join(format!("trial-{:02}", i + 1)))
+        .collect();
+    Ok(DofResult {
+        dof,
+        error_below: episodes_until(&runs, |e| {
+            e.sets
+                .first()
+                .is_some_and(|s| s.error.median < ERROR_THRESHOLD)
+        })?,
+        coverage_above: episodes_until(&runs, |e| {
+            e.workspace_coverage.is_some_and(|c| c > COVERAGE_THRESHOLD)
+        })?,
+        dir: dir.to_path_buf(),
+    })
+}
+
+/// For each run folder in `runs`, the first evaluated episode at which `reached` holds, and
+/// their spread.
+pub fn episodes_until(
+    runs: &[PathBuf],
+    reached: impl Fn(&Evaluation) -> bool,
+) -> Result<Threshold> {
+    let mut per_trial = Vec::new();
+    for dir in runs {
+        per_trial.push(
+            trials::evaluations(dir)?
                 .iter()
-                .find(|(e, _)| {
-                    e.sets
-                        .first()
-                        .is_some_and(|s| s.error.median < ERROR_THRESHOLD)
-                })
-                .map(|(e, _)| e.episode),
-        );
-        cov.push(
-            evals
-                .iter()
-                .find(|(e, _)| e.workspace_coverage.is_some_and(|c| c > COVERAGE_THRESHOLD))
+                .find(|(e, _)| reached(e))
                 .map(|(e, _)| e.episode),
         );
     }
-    Ok(DofResult {
-        dof,
-        error_below: Threshold::of(err),
-        coverage_above: Threshold::of(cov),
-        dir: dir.to_path_buf(),
-    })
+    Ok(Threshold::of(per_trial))
+}
+
+/// For each run folder in `runs`, the first evaluated episode from which on `reached` holds at
+/// every later evaluation too (`None` if the last evaluation fails it), and their spread: for
+/// a share that may drop again after it first reached its goal.
+pub fn episodes_until_settled(
+    runs: &[PathBuf],
+    reached: impl Fn(&Evaluation) -> bool,
+) -> Result<Threshold> {
+    let mut per_trial = Vec::new();
+    for dir in runs {
+        let evals = trials::evaluations(dir)?;
+        let from = match evals.iter().rposition(|(e, _)| !reached(e)) {
+            None => evals.first(),
+            Some(i) => evals.get(i + 1),
+        };
+        per_trial.push(from.map(|(e, _)| e.episode));
+    }
+    Ok(Threshold::of(per_trial))
 }
 
 fn scaling_csv(s: &Scaling) -> String {

@@ -136,8 +136,11 @@ impl PlannedRun {
             force,
             monitor,
         };
-        run::run(self.config()?, &opts)
-            .map_err(|e| Error::Config(format!("trial in {}: {e}", self.dir.display())))
+        run::run(self.config()?, &opts).map_err(|e| match e {
+            // A stop is no failure of the trial: the caller tells it from one.
+            Error::Cancelled { .. } => e,
+            e => Error::Config(format!("trial in {}: {e}", self.dir.display())),
+        })
     }
 }
 
@@ -255,7 +258,12 @@ pub fn run_plans(plans: &[&TrialsPlan], opts: &TrialsOptions) -> Result<()> {
             .map(|r| r.run(&r.dir, opts.resume, opts.force, opts.monitor.clone()))
             .collect()
     });
-    results.into_iter().try_for_each(|r| r.map(|_| ()))
+    // A trial stopped by the user before its first episode has nothing to resume from and
+    // starts over on a resume; the monitor tells the caller that the study was stopped.
+    results.into_iter().try_for_each(|r| match r {
+        Ok(_) | Err(Error::Cancelled { .. }) => Ok(()),
+        Err(e) => Err(e),
+    })
 }
 
 /// Trials of `base` for each of `learners`: in `opts.out` itself for one learner, in a
