@@ -44,6 +44,15 @@ fn assert_rejected(o: &Output, needles: &[&str]) {
     }
 }
 
+/// Sends `child` a SIGINT, as a Ctrl-C in its terminal would.
+fn ctrl_c(child: &std::process::Child) {
+    let sent = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+}
+
 fn episodes_without_timing(dir: &Path) -> Vec<serde_json::Value> {
     std::fs::read_to_string(dir.join("episodes.jsonl"))
         .unwrap()
@@ -153,11 +162,7 @@ fn ctrl_c_exits_130_and_resumes_exactly() {
         assert!(started.elapsed().as_secs() < 60, "no checkpoint after 60 s");
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
-    let killed = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(killed.success());
+    ctrl_c(&child);
     let status = child.wait().unwrap();
     assert_eq!(status.code(), Some(130), "exit status {status:?}");
     let summary: serde_json::Value =
@@ -232,13 +237,7 @@ fn ctrl_c_during_a_slow_setup_exits_at_once() {
     }
     std::thread::sleep(std::time::Duration::from_millis(200));
     let sent = std::time::Instant::now();
-    assert!(
-        Command::new("kill")
-            .args(["-INT", &child.id().to_string()])
-            .status()
-            .unwrap()
-            .success()
-    );
+    ctrl_c(&child);
     let status = wait_at_most(
         &mut child,
         std::time::Duration::from_secs(20),
@@ -1027,11 +1026,7 @@ fn reproduce_writes_the_report_and_resumes_after_ctrl_c() {
         );
         std::thread::sleep(std::time::Duration::from_millis(10));
     }
-    let killed = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(killed.success());
+    ctrl_c(&child);
     let status = wait_at_most(&mut child, std::time::Duration::from_secs(60), "reproduce");
     assert_eq!(status.code(), Some(130), "exit status {status:?}");
     assert!(!b.join("reproduce.json").exists());
