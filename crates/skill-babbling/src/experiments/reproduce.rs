@@ -163,7 +163,12 @@ impl ReproducePlan {
         let trials = if quick { 2 } else { 10 };
         let mut studies = Vec::new();
         let trials_study = |id: &str, title: &str, section: &str, config: Config, n: usize| {
-            let config = config.resolve()?;
+            // The paper's learner, whatever the presets' default.
+            let config = Config {
+                learner: LearnerKind::Elm,
+                ..config
+            }
+            .resolve()?;
             let command = trials_command(&config, n, id);
             Ok::<Study, Error>(Study {
                 id: id.into(),
@@ -293,6 +298,7 @@ impl ReproducePlan {
                     via_episodes(&mut config);
                     config.eval_every = config.episodes;
                     config.via = Some(lasa_settings(dir, shape, false));
+                    config.learner = LearnerKind::Elm;
                     let config = config.resolve()?;
                     plans.push(TrialsPlan::new(
                         &config,
@@ -356,6 +362,9 @@ fn trials_command(config: &Config, trials: usize, id: &str) -> String {
         }
     }
     let preset = Config::preset(kind);
+    if config.learner != preset.learner {
+        flags.push_str(&format!(" --learner {}", config.learner.name()));
+    }
     if config.episodes != preset.episodes {
         flags.push_str(&format!(" --episodes {}", config.episodes));
     }
