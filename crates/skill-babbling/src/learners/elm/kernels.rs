@@ -11,12 +11,17 @@ use faer::linalg::matmul::matmul;
 use faer::linalg::matmul::triangular::{self, BlockStructure};
 use faer::{Accum, MatMut, MatRef, Par};
 
-/// Dot product with four independent sums: a single running sum is bound by the latency of
+/// Partial sums of [`dot`]: as many as an AVX-512 vector has lanes, so that [`multi_dot`]
+/// needs one multiplication and one addition per column and 8 values (four sums took twice the
+/// instructions with AVX-512; the predictions' read-out was about 5 % of a 10-joint episode).
+const SUMS: usize = 8;
+
+/// Dot product with eight independent sums: a single running sum is bound by the latency of
 /// the additions (about 4× slower at H = 250).
 #[inline]
 pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let mut acc = [0.0; 4];
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let mut acc = [0.0; SUMS];
+    let (ca, cb) = (a.chunks_exact(SUMS), b.chunks_exact(SUMS));
     let tail: f64 = ca
         .remainder()
         .iter()
@@ -24,18 +29,40 @@ pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
         .map(|(x, y)| x * y)
         .sum();
     for (x, y) in ca.zip(cb) {
-        for i in 0..4 {
+        for i in 0..SUMS {
             acc[i] += x[i] * y[i];
         }
     }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+    combine(&acc) + tail
+}
+
+/// `((a0 + a1) + (a2 + a3)) + ((a4 + a5) + (a6 + a7))`: the partial sums of [`dot`] added
+/// pairwise.
+#[inline(always)]
+fn combine(a: &[f64; SUMS]) -> f64 {
+    ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]))
+}
+
+/// Whether every value is finite, without stopping at the first that is not: the
+/// short-circuiting `iter().all(f64::is_finite)` compiles to a scalar loop with a branch per
+/// value, which took about 1.8 µs of a 10-joint episode (2500 read-out weights, checked after
+/// every update; 19 250 in bin picking), this loop runs on whole vectors.
+pub(super) fn all_finite(v: &[f64]) -> bool {
+    let (chunks, tail) = v.as_chunks::<8>();
+    let mut bad = [false; 8];
+    for c in chunks {
+        for (b, x) in bad.iter_mut().zip(c) {
+            *b |= !x.is_finite();
+        }
+    }
+    !bad.contains(&true) && tail.iter().all(|x| x.is_finite())
 }
 
 /// `out[j] = dot(x_j, y)` for the columns `x_j` of the column-major `len(y) × out.len()`
 /// matrix `x`: the same bits as [`dot`] per column, several columns at a time.
 ///
-/// A single [`dot`] waits on its additions' latency (4 sums, 62 dependent steps at H = 250:
-/// 71 ns); eight interleaved ones fill the pipeline. Used for the predictions' read-out and
+/// A single [`dot`] waits on its additions' latency (with four sums, 62 dependent steps at
+/// H = 250 took 71 ns); eight interleaved ones fill the pipeline. Used for the predictions' read-out and
 /// the RLS recursion's `v_jᵀ h_k`.
 pub(super) fn multi_dot(x: &[f64], y: &[f64], out: &mut [f64]) {
     #[cfg(target_arch = "x86_64")]
@@ -90,20 +117,20 @@ fn multi_dot_loop(x: &[f64], y: &[f64], out: &mut [f64]) {
 fn dots<const K: usize>(x: &[f64], y: &[f64], out: &mut [f64]) {
     let n = y.len();
     let cols: [&[f64]; K] = std::array::from_fn(|c| &x[c * n..(c + 1) * n]);
-    let mut acc = [[0.0; 4]; K];
-    let body = n - n % 4;
-    for t in (0..body).step_by(4) {
-        let yt: &[f64; 4] = y[t..t + 4].try_into().expect("4 values");
+    let mut acc = [[0.0; SUMS]; K];
+    let body = n - n % SUMS;
+    for t in (0..body).step_by(SUMS) {
+        let yt: &[f64; SUMS] = y[t..t + SUMS].try_into().expect("SUMS values");
         for (a, col) in acc.iter_mut().zip(&cols) {
-            let xt: &[f64; 4] = col[t..t + 4].try_into().expect("4 values");
-            for i in 0..4 {
+            let xt: &[f64; SUMS] = col[t..t + SUMS].try_into().expect("SUMS values");
+            for i in 0..SUMS {
                 a[i] += xt[i] * yt[i];
             }
         }
     }
     for ((o, a), col) in out.iter_mut().zip(&acc).zip(&cols) {
         let tail: f64 = col[body..].iter().zip(&y[body..]).map(|(x, y)| x * y).sum();
-        *o = (a[0] + a[1]) + (a[2] + a[3]) + tail;
+        *o = combine(a) + tail;
     }
 }
 
@@ -191,19 +218,58 @@ fn sigmoid_loop(a: &mut [f64]) {
     }
 }
 
-/// `e^x` for |x| ≤ 700: `2^n e^r` with `n = round(x / ln 2)`, `|r| ≤ ln 2 / 2`, `e^r` by its
-/// Taylor series to degree 13 (truncation below 10^-17) and `2^n` built in the exponent bits.
+/// `e^x` for |x| ≤ 700: `2^q · 2^(j/32) · e^r` with `n = 32 q + j = round(32 x / ln 2)`,
+/// `|r| ≤ ln 2 / 64`, `2^(j/32)` from a table of 32 correctly rounded values, `e^r` by its
+/// Taylor series to degree 6 (truncation below 4·10^-18) and `2^q` built in the exponent bits.
+///
+/// The table replaced a degree-13 series on `|r| ≤ ln 2 / 2` (the same error bound, a few
+/// ulp): measured on this project's AVX-512 machine, 2500 sigmoids took 2.8 µs against 3.8-4.0
+/// µs (medians of 201), and an episode computes about 5000 of them. The division of
+/// `1 / (1 + e^{−a})` stays: a reciprocal estimate with Newton steps was no faster.
 #[inline(always)]
 fn exp_bounded(x: f64) -> f64 {
     // Adding 1.5·2^52 rounds to an integer held in the low mantissa bits.
     const SHIFT: f64 = 6_755_399_441_055_744.0;
-    // ln 2 split so that n · LN2_HI is exact for |n| < 2^21 (as in fdlibm).
-    const LN2_HI: f64 = f64::from_bits(0x3FE6_2E42_FEE0_0000);
-    const LN2_LO: f64 = f64::from_bits(0x3DEA_39EF_3579_3C76);
-    let t = x * std::f64::consts::LOG2_E + SHIFT;
-    let n = t - SHIFT;
-    let r = (x - n * LN2_HI) - n * LN2_LO;
-    const INV_FACT: [f64; 14] = [
+    // ln 2 / 32 split so that n · LN2_HI is exact for |n| < 2^21 (as in fdlibm); the division
+    // by 32 is exact.
+    const LN2_HI: f64 = f64::from_bits(0x3FE6_2E42_FEE0_0000) / 32.0;
+    const LN2_LO: f64 = f64::from_bits(0x3DEA_39EF_3579_3C76) / 32.0;
+    // 2^(j/32), j = 0..32, correctly rounded.
+    const TABLE: [u64; 32] = [
+        0x3FF0000000000000,
+        0x3FF059B0D3158574,
+        0x3FF0B5586CF9890F,
+        0x3FF11301D0125B51,
+        0x3FF172B83C7D517B,
+        0x3FF1D4873168B9AA,
+        0x3FF2387A6E756238,
+        0x3FF29E9DF51FDEE1,
+        0x3FF306FE0A31B715,
+        0x3FF371A7373AA9CB,
+        0x3FF3DEA64C123422,
+        0x3FF44E086061892D,
+        0x3FF4BFDAD5362A27,
+        0x3FF5342B569D4F82,
+        0x3FF5AB07DD485429,
+        0x3FF6247EB03A5585,
+        0x3FF6A09E667F3BCD,
+        0x3FF71F75E8EC5F74,
+        0x3FF7A11473EB0187,
+        0x3FF82589994CCE13,
+        0x3FF8ACE5422AA0DB,
+        0x3FF93737B0CDC5E5,
+        0x3FF9C49182A3F090,
+        0x3FFA5503B23E255D,
+        0x3FFAE89F995AD3AD,
+        0x3FFB7F76F2FB5E47,
+        0x3FFC199BDD85529C,
+        0x3FFCB720DCEF9069,
+        0x3FFD5818DCFBA487,
+        0x3FFDFC97337B9B5F,
+        0x3FFEA4AFA2A490DA,
+        0x3FFF50765B6E4540,
+    ];
+    const INV_FACT: [f64; 7] = [
         1.0,
         1.0,
         1.0 / 2.0,
@@ -211,21 +277,125 @@ fn exp_bounded(x: f64) -> f64 {
         1.0 / 24.0,
         1.0 / 120.0,
         1.0 / 720.0,
-        1.0 / 5_040.0,
-        1.0 / 40_320.0,
-        1.0 / 362_880.0,
-        1.0 / 3_628_800.0,
-        1.0 / 39_916_800.0,
-        1.0 / 479_001_600.0,
-        1.0 / 6_227_020_800.0,
     ];
-    let mut p = INV_FACT[13];
-    for c in INV_FACT[..13].iter().rev() {
+    let t = x * (32.0 * std::f64::consts::LOG2_E) + SHIFT;
+    let n = t - SHIFT;
+    let r = (x - n * LN2_HI) - n * LN2_LO;
+    let mut p = INV_FACT[6];
+    for c in INV_FACT[..6].iter().rev() {
         p = p * r + c;
     }
-    // The low 12 bits of t's pattern are n (two's complement); n + 1023 is the biased exponent.
-    let scale = f64::from_bits(t.to_bits().wrapping_add(1023) << 52);
-    p * scale
+    // The low bits of t's pattern are n (two's complement): its low 5 bits are j, and the
+    // next 12 give q, so that q + 1023 is the biased exponent of 2^q.
+    let bits = t.to_bits();
+    let fraction = f64::from_bits(TABLE[(bits & 31) as usize]);
+    let scale = f64::from_bits((bits >> 5).wrapping_add(1023) << 52);
+    p * fraction * scale
+}
+
+/// An n × n column-major matrix whose columns start on 64-byte boundaries (a cache line, one
+/// AVX-512 vector): column j begins at `j · ld` with `ld` = n rounded up to 8, so that the
+/// kernels' loads and stores of 8 rows never straddle two lines. For `P` (H = 250, R = 10,
+/// AVX-512, medians of 301 on this project's machine) `P X` took 17.2 µs and the rank update
+/// 17.9 µs against 18.8 µs and 19.8 µs with `ld = H` in an ordinary `Vec`. Saved as the n²
+/// values without the padding.
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+#[serde(into = "Vec<f64>", try_from = "Vec<f64>")]
+pub(super) struct LineMatrix {
+    n: usize,
+    ld: usize,
+    /// Where the first column starts in `data` (its first 64-byte boundary).
+    offset: usize,
+    data: Vec<f64>,
+}
+
+impl LineMatrix {
+    /// The n × n zero matrix.
+    pub(super) fn zeros(n: usize) -> Self {
+        let ld = n.next_multiple_of(8);
+        let data = vec![0.0; n * ld + 7];
+        // An f64 buffer is 8-byte aligned, so a boundary lies within its first 8 values.
+        let offset = match data.as_ptr().align_offset(64) {
+            o if o < 8 => o,
+            _ => 0,
+        };
+        LineMatrix {
+            n,
+            ld,
+            offset,
+            data,
+        }
+    }
+
+    /// n.
+    pub(super) fn dim(&self) -> usize {
+        self.n
+    }
+
+    /// The distance between the starts of two columns.
+    pub(super) fn ld(&self) -> usize {
+        self.ld
+    }
+
+    /// All columns with their padding: `n · ld` values.
+    pub(super) fn as_slice(&self) -> &[f64] {
+        &self.data[self.offset..self.offset + self.n * self.ld]
+    }
+
+    /// All columns with their padding, mutable.
+    pub(super) fn as_mut_slice(&mut self) -> &mut [f64] {
+        &mut self.data[self.offset..self.offset + self.n * self.ld]
+    }
+
+    /// Column j (n values).
+    pub(super) fn col(&self, j: usize) -> &[f64] {
+        &self.as_slice()[j * self.ld..j * self.ld + self.n]
+    }
+
+    /// Column j (n values), mutable.
+    pub(super) fn col_mut(&mut self, j: usize) -> &mut [f64] {
+        let (ld, n) = (self.ld, self.n);
+        &mut self.as_mut_slice()[j * ld..j * ld + n]
+    }
+
+    /// The entry at row i, column j.
+    pub(super) fn get(&self, i: usize, j: usize) -> f64 {
+        self.as_slice()[i + j * self.ld]
+    }
+}
+
+/// A copy keeps the alignment (a derived one would copy the offset of another allocation).
+impl Clone for LineMatrix {
+    fn clone(&self) -> Self {
+        let mut m = LineMatrix::zeros(self.n);
+        m.as_mut_slice().copy_from_slice(self.as_slice());
+        m
+    }
+}
+
+impl From<LineMatrix> for Vec<f64> {
+    fn from(m: LineMatrix) -> Vec<f64> {
+        (0..m.n).flat_map(|j| m.col(j).to_vec()).collect()
+    }
+}
+
+impl TryFrom<Vec<f64>> for LineMatrix {
+    type Error = String;
+
+    fn try_from(values: Vec<f64>) -> Result<Self, String> {
+        let n = values.len().isqrt();
+        if n * n != values.len() {
+            return Err(format!(
+                "a square matrix needs n² values, got {}",
+                values.len()
+            ));
+        }
+        let mut m = LineMatrix::zeros(n);
+        for (j, col) in values.chunks_exact(n.max(1)).enumerate() {
+            m.col_mut(j).copy_from_slice(col);
+        }
+        Ok(m)
+    }
 }
 
 /// `U = α P X` for the symmetric H × H matrix `P` and the H × R matrix `X` (all column-major),
@@ -236,18 +406,19 @@ fn exp_bounded(x: f64) -> f64 {
 /// with AVX-512 only because it is faster there: at H = 250, R = 10, medians of 301 samples
 /// on this project's AVX-512 machine, 18.6-19.0 µs against faer's 19.5-20.1 µs (faer is
 /// then at the machine's measured multiply-add peak of about 52-62 GFLOP/s on one core).
-pub(super) fn symmetric_times(u: &mut [f64], p: &[f64], x: &[f64], h: usize, r: usize, alpha: f64) {
-    assert!(p.len() == h * h && x.len() == h * r && u.len() == h * r);
+pub(super) fn symmetric_times(u: &mut [f64], p: &LineMatrix, x: &[f64], r: usize, alpha: f64) {
+    let h = p.dim();
+    assert!(x.len() == h * r && u.len() == h * r);
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx512f") {
         // SAFETY: the CPU supports AVX-512F (checked just above) and the slices have the
-        // lengths the kernel reads and writes (asserted above).
-        return unsafe { avx512::product(u, p, x, h, h, r, alpha, false) };
+        // lengths the kernel reads and writes (asserted above; `P` holds H columns of `ld`).
+        return unsafe { avx512::product(u, p.as_slice(), p.ld(), x, h, h, r, alpha, false) };
     }
     matmul(
         MatMut::from_column_major_slice_mut(u, h, r),
         Accum::Replace,
-        MatRef::from_column_major_slice(p, h, h),
+        MatRef::from_column_major_slice_with_stride(p.as_slice(), h, h, p.ld()),
         MatRef::from_column_major_slice(x, h, r),
         alpha,
         Par::Seq,
@@ -268,7 +439,7 @@ pub(super) fn add_product(w: &mut [f64], v: &[f64], e: &[f64], h: usize, r: usiz
     if std::arch::is_x86_feature_detected!("avx512f") {
         // SAFETY: the CPU supports AVX-512F (checked just above) and the slices have the
         // lengths the kernel reads and writes (asserted above).
-        return unsafe { avx512::product(w, v, e, h, r, n, 1.0, true) };
+        return unsafe { avx512::product(w, v, h, e, h, r, n, 1.0, true) };
     }
     matmul(
         MatMut::from_column_major_slice_mut(w, h, n),
@@ -292,22 +463,25 @@ pub(super) fn add_product(w: &mut [f64], v: &[f64], e: &[f64], h: usize, r: usiz
 /// H = 250, R = 10 (medians, AVX-512): this kernel 19.5 µs; faer's lower-triangular product
 /// 15.1 µs plus the scalar mirror 16.0 µs; faer's full product (both triangles, symmetric only
 /// as long as its kernels happen to sum (i, j) and (j, i) alike) 21.0 µs.
-pub(super) fn symmetric_rank_update(p: &mut [f64], z: &[f64], h: usize, r: usize, alpha: f64) {
-    assert!(p.len() == h * h && z.len() == h * r);
+pub(super) fn symmetric_rank_update(p: &mut LineMatrix, z: &[f64], r: usize, alpha: f64) {
+    let h = p.dim();
+    assert!(z.len() == h * r);
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx512f") {
         // SAFETY: the CPU supports AVX-512F (checked just above) and the slices have the
-        // lengths the kernel reads and writes (asserted above).
-        return unsafe { avx512::symmetric_rank_update(p, z, h, r, alpha) };
+        // lengths the kernel reads and writes (asserted above; `P` holds H columns of `ld`).
+        let ld = p.ld();
+        return unsafe { avx512::symmetric_rank_update(p.as_mut_slice(), ld, z, h, r, alpha) };
     }
-    symmetric_rank_update_faer(p, z, h, r, alpha)
+    symmetric_rank_update_faer(p, z, r, alpha)
 }
 
 /// [`symmetric_rank_update`] without AVX-512: faer's lower-triangular product, then the mirror.
-fn symmetric_rank_update_faer(p: &mut [f64], z: &[f64], h: usize, r: usize, alpha: f64) {
+fn symmetric_rank_update_faer(p: &mut LineMatrix, z: &[f64], r: usize, alpha: f64) {
+    let (h, ld) = (p.dim(), p.ld());
     let zm = MatRef::from_column_major_slice(z, h, r);
     triangular::matmul(
-        MatMut::from_column_major_slice_mut(p, h, h),
+        MatMut::from_column_major_slice_with_stride_mut(p.as_mut_slice(), h, h, ld),
         BlockStructure::TriangularLower,
         Accum::Add,
         zm,
@@ -317,14 +491,16 @@ fn symmetric_rank_update_faer(p: &mut [f64], z: &[f64], h: usize, r: usize, alph
         alpha,
         Par::Seq,
     );
-    mirror_lower(p, h);
+    mirror_lower(p);
 }
 
-/// Copies the strict lower triangle of the column-major H × H matrix `p` onto the upper one.
-fn mirror_lower(p: &mut [f64], h: usize) {
+/// Copies the strict lower triangle of `p` onto the upper one.
+fn mirror_lower(p: &mut LineMatrix) {
+    let (h, ld) = (p.dim(), p.ld());
+    let p = p.as_mut_slice();
     for j in 0..h {
         for i in j + 1..h {
-            p[j + i * h] = p[i + j * h];
+            p[j + i * ld] = p[i + j * ld];
         }
     }
 }
@@ -408,17 +584,19 @@ mod avx512 {
         }
     }
 
-    /// `U = α A X` or `U + α A X` (column-major, `U` m × n with leading dimension m, `A` m × k,
-    /// `X` k × n) by panels of at most `PANEL` columns.
+    /// `U = α A X` or `U + α A X` (column-major, `U` m × n with leading dimension m, `A` m × k
+    /// with leading dimension `lda`, `X` k × n) by panels of at most `PANEL` columns.
     ///
     /// # Safety
     ///
-    /// AVX-512F; `u.len() == m · n`, `a.len() == m · k`, `x.len() == k · n`.
+    /// AVX-512F; `u.len() == m · n`, `lda ≥ m`, `a.len() ≥ lda · (k − 1) + m`,
+    /// `x.len() == k · n`.
     #[allow(clippy::too_many_arguments)]
     #[target_feature(enable = "avx512f")]
     pub(super) unsafe fn product(
         u: &mut [f64],
         a: &[f64],
+        lda: usize,
         x: &[f64],
         m: usize,
         k: usize,
@@ -434,18 +612,18 @@ mod avx512 {
             // guarantees the CPU feature and the lengths.
             unsafe {
                 match nc {
-                    1 => panel::<1>(u, m, a, m, m, k, x, k, alpha, add),
-                    2 => panel::<2>(u, m, a, m, m, k, x, k, alpha, add),
-                    3 => panel::<3>(u, m, a, m, m, k, x, k, alpha, add),
-                    4 => panel::<4>(u, m, a, m, m, k, x, k, alpha, add),
-                    5 => panel::<5>(u, m, a, m, m, k, x, k, alpha, add),
-                    6 => panel::<6>(u, m, a, m, m, k, x, k, alpha, add),
-                    7 => panel::<7>(u, m, a, m, m, k, x, k, alpha, add),
-                    8 => panel::<8>(u, m, a, m, m, k, x, k, alpha, add),
-                    9 => panel::<9>(u, m, a, m, m, k, x, k, alpha, add),
-                    10 => panel::<10>(u, m, a, m, m, k, x, k, alpha, add),
-                    11 => panel::<11>(u, m, a, m, m, k, x, k, alpha, add),
-                    _ => panel::<PANEL>(u, m, a, m, m, k, x, k, alpha, add),
+                    1 => panel::<1>(u, m, a, lda, m, k, x, k, alpha, add),
+                    2 => panel::<2>(u, m, a, lda, m, k, x, k, alpha, add),
+                    3 => panel::<3>(u, m, a, lda, m, k, x, k, alpha, add),
+                    4 => panel::<4>(u, m, a, lda, m, k, x, k, alpha, add),
+                    5 => panel::<5>(u, m, a, lda, m, k, x, k, alpha, add),
+                    6 => panel::<6>(u, m, a, lda, m, k, x, k, alpha, add),
+                    7 => panel::<7>(u, m, a, lda, m, k, x, k, alpha, add),
+                    8 => panel::<8>(u, m, a, lda, m, k, x, k, alpha, add),
+                    9 => panel::<9>(u, m, a, lda, m, k, x, k, alpha, add),
+                    10 => panel::<10>(u, m, a, lda, m, k, x, k, alpha, add),
+                    11 => panel::<11>(u, m, a, lda, m, k, x, k, alpha, add),
+                    _ => panel::<PANEL>(u, m, a, lda, m, k, x, k, alpha, add),
                 }
             }
             c0 += nc;
@@ -462,10 +640,11 @@ mod avx512 {
     ///
     /// # Safety
     ///
-    /// The CPU must support AVX-512F; `p.len() == h²`, `z.len() == h · r`.
+    /// The CPU must support AVX-512F; `ld ≥ h`, `p.len() ≥ ld · (h − 1) + h`, `z.len() == h · r`.
     #[target_feature(enable = "avx512f")]
     pub(super) unsafe fn symmetric_rank_update(
         p: &mut [f64],
+        ld: usize,
         z: &[f64],
         h: usize,
         r: usize,
@@ -502,9 +681,9 @@ mod avx512 {
                             acc1[c] = _mm512_fmadd_pd(a1, b, acc1[c]);
                         }
                     }
-                    store_tile(pp, h, i0, j0, wi0, wj, m0, mj, va, &acc0);
+                    store_tile(pp, ld, i0, j0, wi0, wj, m0, mj, va, &acc0);
                     if wi1 > 0 {
-                        store_tile(pp, h, i0 + 8, j0, wi1, wj, m1, mj, va, &acc1);
+                        store_tile(pp, ld, i0 + 8, j0, wi1, wj, m1, mj, va, &acc1);
                     }
                     i0 += 16;
                 }
@@ -518,14 +697,15 @@ mod avx512 {
     ///
     /// # Safety
     ///
-    /// AVX-512F; `pp` points at the h² values of `P`, `i0 ≥ j0`, `i0 + wi ≤ h`, `j0 + wj ≤ h`,
+    /// AVX-512F; `pp` points at the h columns of `P`, `ld` apart, `i0 ≥ j0`, `i0 + wi ≤ h`,
+    /// `j0 + wj ≤ h`,
     /// and `mi`, `mj` are the first `wi`, `wj` lanes.
     #[allow(clippy::too_many_arguments)]
     #[inline]
     #[target_feature(enable = "avx512f")]
     unsafe fn store_tile(
         pp: *mut f64,
-        h: usize,
+        ld: usize,
         i0: usize,
         j0: usize,
         wi: usize,
@@ -542,7 +722,7 @@ mod avx512 {
             // t[c]: rows i0.. of column j0 + c, updated (as faer: P + α · sum).
             let mut t = [_mm512_setzero_pd(); 8];
             for c in 0..wj {
-                let at = pp.wrapping_add(i0 + (j0 + c) * h);
+                let at = pp.wrapping_add(i0 + (j0 + c) * ld);
                 let old = _mm512_maskz_loadu_pd(mi, at);
                 t[c] = _mm512_add_pd(old, _mm512_mul_pd(va, acc[c]));
                 _mm512_mask_storeu_pd(at, mi, t[c]);
@@ -585,7 +765,7 @@ mod avx512 {
                 // On the diagonal tile only the strict upper part is the mirror; its lower
                 // part was stored above.
                 let m = if i0 == j0 { mj & lanes(q) } else { mj };
-                _mm512_mask_storeu_pd(pp.wrapping_add(j0 + (i0 + q) * h), m, *sq);
+                _mm512_mask_storeu_pd(pp.wrapping_add(j0 + (i0 + q) * ld), m, *sq);
             }
         }
     }
@@ -665,9 +845,10 @@ mod tests {
                 }
                 let z: Vec<f64> = (0..h * r).map(|_| next()).collect();
                 let alpha = -0.37;
+                let pm = LineMatrix::try_from(p.clone()).unwrap();
 
                 let mut u = vec![f64::NAN; h * r];
-                symmetric_times(&mut u, &p, &z, h, r, alpha);
+                symmetric_times(&mut u, &pm, &z, r, alpha);
                 let mut want_u = vec![0.0; h * r];
                 for c in 0..r {
                     for i in 0..h {
@@ -684,8 +865,9 @@ mod tests {
                         want_p[i + j * h] = p[i + j * h] + alpha * s;
                     }
                 }
-                let mut q = p.clone();
-                symmetric_rank_update(&mut q, &z, h, r, alpha);
+                let mut qm = pm.clone();
+                symmetric_rank_update(&mut qm, &z, r, alpha);
+                let q = Vec::from(qm);
                 for j in 0..h {
                     for i in j..h {
                         assert!(
@@ -784,14 +966,73 @@ mod tests {
             let z: Vec<f64> = (0..h * r)
                 .map(|i| ((i * 7) % 11) as f64 / 11.0 - 0.5)
                 .collect();
-            let mut q = p.clone();
-            symmetric_rank_update_faer(&mut q, &z, h, r, -0.37);
+            let mut qm = LineMatrix::try_from(p.clone()).unwrap();
+            symmetric_rank_update_faer(&mut qm, &z, r, -0.37);
+            let q = Vec::from(qm);
             for j in 0..h {
                 for i in 0..h {
                     let s: f64 = (0..r).map(|k| z[i + k * h] * z[j + k * h]).sum();
                     let want = p[i + j * h] - 0.37 * s;
                     assert!((q[i + j * h] - want).abs() <= 1e-14 * (1.0 + want.abs()));
                     assert_eq!(q[i + j * h].to_bits(), q[j + i * h].to_bits());
+                }
+            }
+        }
+    }
+
+    /// Every column of [`multi_dot`] has the bits of [`dot`], and both are the plain sum to
+    /// rounding.
+    #[test]
+    fn multi_dot_equals_dot_per_column() {
+        for (n, cols) in [(1, 1), (7, 3), (8, 9), (250, 10), (250, 50), (33, 17)] {
+            let x: Vec<f64> = (0..n * cols)
+                .map(|i| ((i * 37) % 101) as f64 / 50.0 - 1.0)
+                .collect();
+            let y: Vec<f64> = (0..n)
+                .map(|i| ((i * 13) % 29) as f64 / 14.0 - 1.0)
+                .collect();
+            let mut out = vec![f64::NAN; cols];
+            multi_dot(&x, &y, &mut out);
+            for (j, o) in out.iter().enumerate() {
+                let col = &x[j * n..(j + 1) * n];
+                assert_eq!(o.to_bits(), dot(col, &y).to_bits(), "n = {n}, column {j}");
+                let plain: f64 = col.iter().zip(&y).map(|(a, b)| a * b).sum();
+                assert!((o - plain).abs() <= 1e-13 * (1.0 + plain.abs()));
+            }
+        }
+    }
+
+    /// Columns start on 64-byte boundaries, also in a copy, and the saved form is the n²
+    /// values without padding.
+    #[test]
+    fn line_matrix_aligns_columns_and_saves_without_padding() {
+        for n in [1, 7, 8, 9, 250] {
+            let values: Vec<f64> = (0..n * n).map(|i| i as f64).collect();
+            let m = LineMatrix::try_from(values.clone()).unwrap();
+            for mm in [&m, &m.clone()] {
+                assert_eq!(mm.ld() % 8, 0);
+                assert_eq!(mm.as_slice().as_ptr() as usize % 64, 0);
+                assert_eq!(mm.get(n - 1, 0), (n - 1) as f64);
+                assert_eq!(Vec::from(mm.clone()), values);
+            }
+        }
+        assert!(LineMatrix::try_from(vec![0.0; 5]).is_err());
+    }
+
+    #[test]
+    fn all_finite_finds_any_non_finite_value() {
+        for len in [0usize, 1, 7, 8, 9, 2500] {
+            let mut v: Vec<f64> = (0..len).map(|i| i as f64 - 3.5).collect();
+            assert!(all_finite(&v));
+            for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                for at in [0, len / 2, len.saturating_sub(1)]
+                    .into_iter()
+                    .filter(|_| len > 0)
+                {
+                    let keep = v[at];
+                    v[at] = bad;
+                    assert!(!all_finite(&v), "{bad} at {at} of {len}");
+                    v[at] = keep;
                 }
             }
         }

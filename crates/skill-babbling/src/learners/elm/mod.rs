@@ -13,7 +13,7 @@ mod rls;
 
 use crate::core::{BabbleRng, Check, InverseModel, Learner, Samples, Valid};
 use crate::error::{Error, Result, check};
-use kernels::{clear_upper_simd_state, multi_dot, sigmoid_in_place};
+use kernels::{LineMatrix, all_finite, clear_upper_simd_state, multi_dot, sigmoid_in_place};
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
@@ -136,8 +136,8 @@ pub struct Elm {
     bias: Vec<f64>,
     /// H × N, column-major: column j is the read-out of output j.
     w_out: Vec<f64>,
-    /// H × H column-major, symmetric. `P = p_scale · p`.
-    p: Vec<f64>,
+    /// H × H column-major, symmetric, columns on cache lines. `P = p_scale · p`.
+    p: LineMatrix,
     p_scale: f64,
     samples_seen: u64,
     /// Work buffers of the updates; not part of the model's state, so neither saved nor read
@@ -229,7 +229,7 @@ impl Elm {
             w_inp,
             bias,
             w_out: vec![0.0; h * n],
-            p: vec![0.0; h * h],
+            p: LineMatrix::zeros(h),
             p_scale: 1.0,
             samples_seen: 1,
             scratch: Box::default(),
@@ -241,8 +241,8 @@ impl Elm {
         let denom = eps + hv.iter().map(|v| v * v).sum::<f64>();
         elm.p_scale = 1.0 / eps;
         for j in 0..h {
-            for i in 0..h {
-                elm.p[i + j * h] = if i == j { 1.0 } else { 0.0 }
+            for (i, pij) in elm.p.col_mut(j).iter_mut().enumerate() {
+                *pij = if i == j { 1.0 } else { 0.0 }
                     - (hv[i] / denom.sqrt()) * (hv[j] / denom.sqrt());
             }
         }
@@ -289,14 +289,14 @@ impl Elm {
     /// Whether `P` is exactly (bitwise) symmetric, for tests.
     pub fn is_symmetric(&self) -> bool {
         let h = self.params.hidden;
-        (0..h).all(|j| (j + 1..h).all(|i| self.p[i + j * h] == self.p[j + i * h]))
+        (0..h).all(|j| (j + 1..h).all(|i| self.p.get(i, j) == self.p.get(j, i)))
     }
 
     /// The inverse correlation matrix `P` (full, symmetric), for inspection and tests.
     pub fn correlation_inverse(&self) -> Vec<Vec<f64>> {
         let h = self.params.hidden;
         (0..h)
-            .map(|i| (0..h).map(|j| self.p_scale * self.p[i + j * h]).collect())
+            .map(|i| (0..h).map(|j| self.p_scale * self.p.get(i, j)).collect())
             .collect()
     }
 
@@ -356,7 +356,7 @@ impl InverseModel for Elm {
 
     fn is_finite(&self) -> bool {
         let h = self.params.hidden;
-        self.w_out.iter().all(|v| v.is_finite()) && (0..h).all(|k| self.p[k * h + k].is_finite())
+        all_finite(&self.w_out) && (0..h).all(|k| self.p.get(k, k).is_finite())
     }
 
     fn check(&self) -> Result<()> {
@@ -366,7 +366,7 @@ impl InverseModel for Elm {
             ("input weights", self.w_inp.len(), h * m),
             ("biases", self.bias.len(), h),
             ("read-out weights", self.w_out.len(), h * n),
-            ("P", self.p.len(), h * h),
+            ("P", self.p.dim() * self.p.dim(), h * h),
         ];
         for (what, got, expected) in sizes {
             if got != expected {

@@ -26,7 +26,7 @@ impl Elm {
             self.hidden_into(samples.input(s), hv);
             // u = P̂ h; P̂ is symmetric, so column i is row i.
             for (i, ui) in u.iter_mut().enumerate() {
-                *ui = dot(&self.p[i * h..(i + 1) * h], hv);
+                *ui = dot(self.p.col(i), hv);
             }
             let c = self.p_scale;
             let q = c * dot(hv, u);
@@ -48,9 +48,10 @@ impl Elm {
             // P_new = (P − β (Ph)(Ph)ᵀ) / λ = (c/λ) (P̂ − s sᵀ) with s = √(β c) u.
             let f = (beta * c).sqrt();
             u.iter_mut().for_each(|v| *v *= f);
-            for (j, col) in self.p.chunks_exact_mut(h).enumerate() {
-                let uj = u[j];
-                col.iter_mut()
+            for (j, &uj) in u.iter().enumerate() {
+                self.p
+                    .col_mut(j)
+                    .iter_mut()
                     .zip(u.iter())
                     .for_each(|(pij, ui)| *pij -= ui * uj);
             }
@@ -95,7 +96,7 @@ impl Elm {
         for (s, col) in hm.chunks_exact_mut(h).enumerate() {
             self.hidden_into(samples.input(s), col);
         }
-        symmetric_times(v, &self.p, hm, h, r, c);
+        symmetric_times(v, &self.p, hm, r, c);
         // Residuals of the model before this episode, E = Y − Hᵀ W_0 (R × N, column-major);
         // row k becomes r_k, the residual sample k meets in the sequential rule.
         matmul(
@@ -153,7 +154,7 @@ impl Elm {
             scale_sub_columns(vk, f, &[], &[]);
             lam_k *= lambda;
         }
-        symmetric_rank_update(&mut self.p, v, h, r, -1.0 / c);
+        symmetric_rank_update(&mut self.p, v, r, -1.0 / c);
         self.p_scale = c * inv_lam;
         *self.scratch = scratch;
         self.renormalise();
@@ -163,7 +164,7 @@ impl Elm {
     fn renormalise(&mut self) {
         if !(1e-100..=1e100).contains(&self.p_scale) {
             let c = self.p_scale;
-            self.p.iter_mut().for_each(|v| *v *= c);
+            self.p.as_mut_slice().iter_mut().for_each(|v| *v *= c);
             self.p_scale = 1.0;
         }
     }
