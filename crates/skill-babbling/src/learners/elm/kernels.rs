@@ -177,37 +177,59 @@ fn scale_sub_loop(v: &mut [f64], scale: f64, x: &[f64], f: &[f64]) {
     }
 }
 
-/// `σ(a) = 1 / (1 + e^{−a})` in place.
+/// The hidden layer `out = σ(b + Σ_m w_m x_m)`, with `w` the column-major `len(out) ×
+/// len(x)` input weights and `σ(a) = 1 / (1 + e^{−a})`.
 ///
-/// Hand-written because the sigmoids were 40 % of an episode with the C library's `exp` (one
-/// call per neuron, never vectorised); this loop vectorises and computes the same function to
-/// within a few ulp. On x86-64 it runs with AVX-512 or AVX2 where the CPU has them: only the
-/// vector width changes (no fused multiply-add), so every CPU gives the same bits. NaN stays NaN.
-pub(super) fn sigmoid_in_place(a: &mut [f64]) {
+/// The weighted sum runs in the order written (`b`, then one multiplication and one addition
+/// per input); it moved here from a plain loop, compiled without AVX, which took about 4 % of
+/// a 10-joint episode. The sigmoid is hand-written because the sigmoids were 40 % of an
+/// episode with the C library's `exp` (one call per neuron, never vectorised); this loop
+/// vectorises and computes the same function to within a few ulp. On x86-64 it runs with
+/// AVX-512 or AVX2 where the CPU has them: only the vector width changes (no fused
+/// multiply-add), so every CPU gives the same bits. NaN stays NaN.
+pub(super) fn hidden_layer(out: &mut [f64], bias: &[f64], w: &[f64], x: &[f64]) {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512f") {
             // SAFETY: the CPU supports AVX-512F, checked just above.
-            return unsafe { sigmoid_avx512(a) };
+            return unsafe { hidden_avx512(out, bias, w, x) };
         }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2, checked just above.
-            return unsafe { sigmoid_avx2(a) };
+            return unsafe { hidden_avx2(out, bias, w, x) };
         }
     }
-    sigmoid_loop(a)
+    hidden_loop(out, bias, w, x)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-fn sigmoid_avx512(a: &mut [f64]) {
-    sigmoid_loop(a)
+fn hidden_avx512(out: &mut [f64], bias: &[f64], w: &[f64], x: &[f64]) {
+    hidden_loop(out, bias, w, x)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn sigmoid_avx2(a: &mut [f64]) {
-    sigmoid_loop(a)
+fn hidden_avx2(out: &mut [f64], bias: &[f64], w: &[f64], x: &[f64]) {
+    hidden_loop(out, bias, w, x)
+}
+
+#[inline(always)]
+fn hidden_loop(out: &mut [f64], bias: &[f64], w: &[f64], x: &[f64]) {
+    let h = out.len();
+    assert!(bias.len() == h && w.len() == h * x.len());
+    out.copy_from_slice(bias);
+    for (col, xi) in w.chunks_exact(h.max(1)).zip(x) {
+        out.iter_mut().zip(col).for_each(|(o, wk)| *o += wk * xi);
+    }
+    sigmoid_loop(out);
+}
+
+/// `σ(a) = 1 / (1 + e^{−a})` in place ([`hidden_layer`] without inputs), for tests.
+#[cfg(test)]
+fn sigmoid_in_place(a: &mut [f64]) {
+    let bias = a.to_vec();
+    hidden_layer(a, &bias, &[], &[]);
 }
 
 #[inline(always)]

@@ -13,7 +13,7 @@ mod rls;
 
 use crate::core::{BabbleRng, Check, InverseModel, Learner, Samples, Valid};
 use crate::error::{Error, Result, check};
-use kernels::{LineMatrix, all_finite, clear_upper_simd_state, multi_dot, sigmoid_in_place};
+use kernels::{LineMatrix, all_finite, clear_upper_simd_state, hidden_layer, multi_dot};
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
@@ -278,12 +278,7 @@ impl Elm {
             Some(_) => &scaled_input(x, self.params.input_scaling.as_ref())[..],
             None => x,
         };
-        let h = out.len();
-        out.copy_from_slice(&self.bias);
-        for (col, xi) in self.w_inp.chunks_exact(h).zip(xs) {
-            out.iter_mut().zip(col).for_each(|(o, w)| *o += w * xi);
-        }
-        sigmoid_in_place(out);
+        hidden_layer(out, &self.bias, &self.w_inp, xs);
     }
 
     /// Whether `P` is exactly (bitwise) symmetric, for tests.
