@@ -5,8 +5,12 @@ use skill_babbling::core::{Frequency, Observers, StopRule};
 use skill_babbling::experiments::config::{Config, ExperimentKind};
 use skill_babbling::experiments::{Experiment, RunOptions, Skill, run};
 
-/// The planar arm with seed 1 and the paper's settings ends with exactly the final evaluation
-/// that the code before the ask/tell core gave (`tests/data/planar_arm_seed1_f06660c.json`).
+/// The planar arm with seed 1 and the paper's settings ends with the final evaluation that the
+/// code before the ask/tell core gave (`tests/data/planar_arm_seed1_f06660c.json`): the same
+/// prototypes and errors within 1e-9 (relative). They were equal to 1e-12 until the ELM's
+/// sigmoid took a table-based `exp` and its dot products eight partial sums instead of four
+/// (issue 13): those change the last bits of every prediction and update, which move the final
+/// errors by up to 3.5e-10 over the 1000 episodes.
 #[test]
 fn planar_arm_seed1_matches_the_reference_run() {
     let text = std::fs::read_to_string(concat!(
@@ -44,7 +48,7 @@ fn planar_arm_seed1_matches_the_reference_run() {
         ] {
             let want = r[stat].as_f64().unwrap();
             assert!(
-                (got - want).abs() <= 1e-12 * want.abs(),
+                (got - want).abs() <= 1e-9 * want.abs(),
                 "{}.{stat}: {got} against the reference {want}",
                 set.name
             );
