@@ -351,9 +351,11 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
             }
         }
         let mut actions = Rows::zeros(r, n);
+        // All R predictions first (they draw nothing), then the noise in row order.
+        self.model
+            .predict_rows_into(targets.as_slice(), actions.as_mut_slice());
         for i in 0..r {
             let y = actions.row_mut(i);
-            self.model.predict_into(targets.row(i), y);
             self.noise.perturb(y, &mut self.rng);
             if let Some(b) = &self.bounds {
                 b.clip(y);

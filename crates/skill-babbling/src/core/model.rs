@@ -92,6 +92,17 @@ pub trait InverseModel: Send + Sync {
     fn output_dim(&self) -> usize;
     /// Writes `g(x)` into `y`; both slices have the model's dimensions.
     fn predict_into(&self, x: &[f64], y: &mut [f64]);
+
+    /// Writes `g(x)` for every row `x` of `xs` (K × M, row-major) into the rows of `ys` (K × N):
+    /// the same values as [`InverseModel::predict_into`] row by row, which is what it does
+    /// unless a model computes the rows together (the ELM reads its read-out weights once for
+    /// all of them).
+    fn predict_rows_into(&self, xs: &[f64], ys: &mut [f64]) {
+        let (m, n) = (self.input_dim().max(1), self.output_dim().max(1));
+        for (x, y) in xs.chunks_exact(m).zip(ys.chunks_exact_mut(n)) {
+            self.predict_into(x, y);
+        }
+    }
     /// Learns the samples of one episode, in their order (every weight is > 0).
     fn learn(&mut self, samples: &Samples);
 

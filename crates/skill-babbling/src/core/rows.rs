@@ -95,6 +95,11 @@ impl Rows {
         &self.data
     }
 
+    /// All numbers, row-major, mutable.
+    pub fn as_mut_slice(&mut self) -> &mut [f64] {
+        &mut self.data
+    }
+
     /// The numbers, row-major.
     pub fn into_vec(self) -> Vec<f64> {
         self.data

@@ -158,6 +158,9 @@ impl InverseModel for AnyModel {
     fn predict_into(&self, x: &[f64], y: &mut [f64]) {
         self.inner().predict_into(x, y)
     }
+    fn predict_rows_into(&self, xs: &[f64], ys: &mut [f64]) {
+        self.inner().predict_rows_into(xs, ys)
+    }
     fn learn(&mut self, samples: &Samples) {
         match self {
             AnyModel::Elm(m) => m.learn(samples),

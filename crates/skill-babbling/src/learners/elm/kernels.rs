@@ -65,50 +65,67 @@ pub(super) fn all_finite(v: &[f64]) -> bool {
 /// H = 250 took 71 ns); eight interleaved ones fill the pipeline. Used for the predictions' read-out and
 /// the RLS recursion's `v_jᵀ h_k`.
 pub(super) fn multi_dot(x: &[f64], y: &[f64], out: &mut [f64]) {
+    multi_dot_rows(x, y, y.len(), out)
+}
+
+/// [`multi_dot`] for several vectors `y_t` of `n` values (the K columns of the column-major
+/// n × K matrix `ys`): row t of the row-major K × `cols` matrix `out` is `multi_dot(x, y_t)`.
+/// Each block of up to 8 columns of `x` is taken for every `y_t` in turn, so that it is read
+/// from memory once.
+pub(super) fn multi_dot_rows(x: &[f64], ys: &[f64], n: usize, out: &mut [f64]) {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512f") {
             // SAFETY: the CPU supports AVX-512F, checked just above.
-            return unsafe { multi_dot_avx512(x, y, out) };
+            return unsafe { multi_dot_avx512(x, ys, n, out) };
         }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2, checked just above.
-            return unsafe { multi_dot_avx2(x, y, out) };
+            return unsafe { multi_dot_avx2(x, ys, n, out) };
         }
     }
-    multi_dot_loop(x, y, out)
+    multi_dot_loop(x, ys, n, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-fn multi_dot_avx512(x: &[f64], y: &[f64], out: &mut [f64]) {
-    multi_dot_loop(x, y, out)
+fn multi_dot_avx512(x: &[f64], ys: &[f64], n: usize, out: &mut [f64]) {
+    multi_dot_loop(x, ys, n, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn multi_dot_avx2(x: &[f64], y: &[f64], out: &mut [f64]) {
-    multi_dot_loop(x, y, out)
+fn multi_dot_avx2(x: &[f64], ys: &[f64], n: usize, out: &mut [f64]) {
+    multi_dot_loop(x, ys, n, out)
 }
 
 #[inline(always)]
-fn multi_dot_loop(x: &[f64], y: &[f64], out: &mut [f64]) {
-    let n = y.len();
-    assert_eq!(x.len(), n * out.len());
+fn multi_dot_loop(x: &[f64], ys: &[f64], n: usize, out: &mut [f64]) {
+    let k = ys.len() / n.max(1);
+    let cols = out.len() / k.max(1);
+    assert!(ys.len() == n * k && out.len() == k * cols && x.len() == n * cols);
     let mut j = 0;
-    while j < out.len() {
-        match out.len() - j {
-            1 => dots::<1>(&x[j * n..], y, &mut out[j..]),
-            2 | 3 => dots::<2>(&x[j * n..], y, &mut out[j..]),
-            4..=7 => dots::<4>(&x[j * n..], y, &mut out[j..]),
-            _ => dots::<8>(&x[j * n..], y, &mut out[j..]),
-        }
-        j += match out.len() - j {
+    while j < cols {
+        let width = match cols - j {
             1 => 1,
             2 | 3 => 2,
             4..=7 => 4,
             _ => 8,
         };
+        let block = &x[j * n..(j + width) * n];
+        for (y, row) in ys
+            .chunks_exact(n.max(1))
+            .zip(out.chunks_exact_mut(cols.max(1)))
+        {
+            let o = &mut row[j..j + width];
+            match width {
+                1 => dots::<1>(block, y, o),
+                2 => dots::<2>(block, y, o),
+                4 => dots::<4>(block, y, o),
+                _ => dots::<8>(block, y, o),
+            }
+        }
+        j += width;
     }
 }
 
@@ -1039,6 +1056,30 @@ mod tests {
             }
         }
         assert!(LineMatrix::try_from(vec![0.0; 5]).is_err());
+    }
+
+    /// Row t of [`multi_dot_rows`] has the bits of [`multi_dot`] with the vector `y_t`.
+    #[test]
+    fn multi_dot_rows_equals_multi_dot_per_vector() {
+        for (n, cols, k) in [(250, 10, 10), (250, 77, 11), (7, 3, 1), (9, 13, 4)] {
+            let x: Vec<f64> = (0..n * cols)
+                .map(|i| ((i * 37) % 101) as f64 / 50.0 - 1.0)
+                .collect();
+            let ys: Vec<f64> = (0..n * k)
+                .map(|i| ((i * 13) % 29) as f64 / 14.0 - 1.0)
+                .collect();
+            let mut out = vec![f64::NAN; k * cols];
+            multi_dot_rows(&x, &ys, n, &mut out);
+            for (y, row) in ys.chunks_exact(n).zip(out.chunks_exact(cols)) {
+                let mut one = vec![f64::NAN; cols];
+                multi_dot(&x, y, &mut one);
+                assert!(
+                    row.iter()
+                        .zip(&one)
+                        .all(|(a, b)| a.to_bits() == b.to_bits())
+                );
+            }
+        }
     }
 
     #[test]

@@ -13,7 +13,9 @@ mod rls;
 
 use crate::core::{BabbleRng, Check, InverseModel, Learner, Samples, Valid};
 use crate::error::{Error, Result, check};
-use kernels::{LineMatrix, all_finite, clear_upper_simd_state, hidden_layer, multi_dot};
+use kernels::{
+    LineMatrix, all_finite, clear_upper_simd_state, hidden_layer, multi_dot, multi_dot_rows,
+};
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
@@ -308,6 +310,18 @@ impl Elm {
     }
 }
 
+/// Runs `f` on this thread's work buffer of `len` values, so that predictions never allocate
+/// after a thread's first (`&self` cannot reach the learner's own buffers).
+fn with_hidden_buffer(len: usize, f: impl FnOnce(&mut [f64])) {
+    thread_local! {
+        static HIDDEN: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+    }
+    HIDDEN.with_borrow_mut(|buf| {
+        buf.resize(len, 0.0);
+        f(buf)
+    });
+}
+
 fn scaled_input(x: &[f64], scaling: Option<&InputScaling>) -> Vec<f64> {
     match scaling {
         Some(s) => x
@@ -336,17 +350,26 @@ impl InverseModel for Elm {
             self.hidden_into(x, &mut buf[..h]);
             multi_dot(&self.w_out, &buf[..h], y);
         } else {
-            // Larger layers use one buffer per thread, so that predictions never allocate
-            // after a thread's first (`&self` cannot reach the learner's own buffers).
-            thread_local! {
-                static HIDDEN: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
-            }
-            HIDDEN.with_borrow_mut(|hv| {
-                hv.resize(h, 0.0);
+            with_hidden_buffer(h, |hv| {
                 self.hidden_into(x, hv);
                 multi_dot(&self.w_out, hv, y);
             });
         }
+    }
+
+    /// The hidden layers of all rows, then one pass over the read-out weights for all of them
+    /// (8 outputs' weights at a time, kept in the first-level cache): the same bits as
+    /// [`InverseModel::predict_into`] row by row. With 77 outputs (bin picking) the weights
+    /// take 154 KB and one prediction's read-out streamed them from the second-level cache.
+    fn predict_rows_into(&self, xs: &[f64], ys: &mut [f64]) {
+        let (h, m) = (self.params.hidden, self.input_dim);
+        let k = xs.len() / m;
+        with_hidden_buffer(h * k, |hs| {
+            for (x, hv) in xs.chunks_exact(m).zip(hs.chunks_exact_mut(h)) {
+                self.hidden_into(x, hv);
+            }
+            multi_dot_rows(&self.w_out, hs, h, ys);
+        });
     }
 
     fn is_finite(&self) -> bool {
@@ -425,6 +448,24 @@ mod tests {
         // W1 = P1 h y1ᵀ reproduces y1 up to the ε ridge: y = y1 · hᵀh / (ε + hᵀh).
         for (a, b) in y.iter().zip([0.1, 0.5, -0.2]) {
             assert!((a - b).abs() < 1e-4 * b.abs(), "{y:?}");
+        }
+    }
+
+    /// Predictions of several targets at once have the bits of one at a time.
+    #[test]
+    fn predictions_of_rows_equal_single_predictions() {
+        for hidden in [250, 600] {
+            let model = elm(ElmParams {
+                hidden,
+                ..ElmParams::default()
+            });
+            let xs = [0.1, 0.2, -0.4, 0.3, 0.0, 0.0, 0.7, -0.1];
+            let mut rows = vec![f64::NAN; 4 * 3];
+            model.predict_rows_into(&xs, &mut rows);
+            for (x, row) in xs.chunks_exact(2).zip(rows.chunks_exact(3)) {
+                let one = model.predict(x);
+                assert!(row.iter().zip(&one).all(|(a, b)| a.to_bits() == b.to_bits()));
+            }
         }
     }
 
