@@ -464,7 +464,11 @@ mod tests {
             model.predict_rows_into(&xs, &mut rows);
             for (x, row) in xs.chunks_exact(2).zip(rows.chunks_exact(3)) {
                 let one = model.predict(x);
-                assert!(row.iter().zip(&one).all(|(a, b)| a.to_bits() == b.to_bits()));
+                assert!(
+                    row.iter()
+                        .zip(&one)
+                        .all(|(a, b)| a.to_bits() == b.to_bits())
+                );
             }
         }
     }
