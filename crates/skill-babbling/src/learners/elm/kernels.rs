@@ -1,7 +1,8 @@
-//! The ELM's numeric kernels: a dot product, the sigmoid of the hidden layer (with its
-//! exponential), the two passes of the batch RLS update over `P` (`U = α P X` and the
-//! symmetric rank-R downdate of `P`), and the clearing of the vector registers' upper halves
-//! after wide kernels.
+//! The ELM's numeric kernels: dot products (one vector against many columns, several vectors at
+//! once), the hidden layer (weighted sum and sigmoid, with its exponential), the matrix `P` with
+//! cache-line-aligned columns and the two passes of the batch RLS update over it (`U = α P X`
+//! and the symmetric rank-R downdate of `P`), and the clearing of the vector registers' upper
+//! halves after wide kernels.
 //!
 //! All of the learner's `unsafe` code is here: calls of functions compiled for AVX-512, AVX2 or
 //! AVX, each behind a run-time check that the CPU has the feature, and the AVX-512 kernels'
