@@ -69,17 +69,21 @@ impl Prototypes {
 
     /// Distance from `x` to the nearest prototype (infinite when empty).
     pub fn nearest_distance(&self, x: &[f64]) -> f64 {
-        // The planar arms' task space is 2-D: there the loop runs on whole vectors (it took
-        // about 4 µs of a 10-joint episode at a few hundred prototypes, one dependent `min`
-        // per prototype). The minimum of the same squared distances, so the same bits.
-        let nearest_sq = match (self.centres.as_chunks::<2>(), <&[f64; 2]>::try_from(x)) {
-            ((centres, []), Ok(x)) if self.dim == 2 => nearest_squared(centres, x),
-            _ => self
-                .centres
+        // The planar arms' task space is 2-D, bin picking's 3-D: there the loop runs on whole
+        // vectors (it took about 4 µs of a 10-joint episode at a few hundred prototypes, one
+        // dependent `min` per prototype). The minimum of the same squared distances, so the
+        // same bits.
+        let nearest_sq = match self.dim {
+            2 => nearest_squared_of::<2>(&self.centres, x),
+            3 => nearest_squared_of::<3>(&self.centres, x),
+            _ => None,
+        };
+        let nearest_sq = nearest_sq.unwrap_or_else(|| {
+            self.centres
                 .chunks_exact(self.dim)
                 .map(|c| squared_distance(c, x))
-                .fold(f64::INFINITY, f64::min),
-        };
+                .fold(f64::INFINITY, f64::min)
+        });
         nearest_sq.sqrt()
     }
 
@@ -99,6 +103,14 @@ impl Prototypes {
 #[inline(always)]
 fn squared_distance(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(p, q)| (p - q) * (p - q)).sum()
+}
+
+/// [`nearest_squared`] for centres and `x` of dimension `D` (`None` if they are not).
+fn nearest_squared_of<const D: usize>(centres: &[f64], x: &[f64]) -> Option<f64> {
+    match (centres.as_chunks::<D>(), <&[f64; D]>::try_from(x)) {
+        ((centres, []), Ok(x)) => Some(nearest_squared(centres, x)),
+        _ => None,
+    }
 }
 
 /// The smallest [`squared_distance`] from `x` to the `centres` (infinite when there are none),
