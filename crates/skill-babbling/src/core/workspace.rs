@@ -74,22 +74,37 @@ impl Prototypes {
 
     /// Distance from `x` to the nearest prototype (infinite when empty).
     pub fn nearest_distance(&self, x: &[f64]) -> f64 {
-        self.centres
-            .chunks_exact(self.dim)
-            .map(|c| c.iter().zip(x).map(|(a, b)| (a - b) * (a - b)).sum::<f64>())
-            .fold(f64::INFINITY, f64::min)
-            .sqrt()
+        // The planar arms' task space is 2-D, bin picking's 3-D: there the loop runs on whole
+        // vectors (it took about 4 µs of a 10-joint episode at a few hundred prototypes, one
+        // dependent `min` per prototype). The minimum of the same squared distances, so the
+        // same bits.
+        let nearest_sq = match self.dim {
+            2 => nearest_squared_of::<2>(&self.centres, x),
+            3 => nearest_squared_of::<3>(&self.centres, x),
+            _ => None,
+        };
+        let nearest_sq = nearest_sq.unwrap_or_else(|| {
+            self.centres
+                .chunks_exact(self.dim)
+                .map(|c| squared_distance(c, x))
+                .fold(f64::INFINITY, f64::min)
+        });
+        nearest_sq.sqrt()
     }
 
     /// Whether some prototype lies within γ of `x`: exactly `nearest_distance(x) <= γ`, as the
     /// square root is monotonic, but it stops at the first such prototype. Newest first: seeds
     /// favour young prototypes (7), so outcomes mostly land near recent ones. With thousands
     /// of prototypes (a 6-D via-point task grows to 11,000) the full scan was most of an episode.
+    /// In 2-D and 3-D the vectorised full search is as fast (hundreds of prototypes).
     fn within_radius(&self, x: &[f64]) -> bool {
+        if matches!(self.dim, 2 | 3) {
+            return self.nearest_distance(x) <= self.radius;
+        }
         // Squared distances above this bound cannot have a root ≤ γ; it spares most roots.
         let bound = self.radius * self.radius * (1.0 + 8.0 * f64::EPSILON);
         self.centres.chunks_exact(self.dim).rev().any(|c| {
-            let d2: f64 = c.iter().zip(x).map(|(a, b)| (a - b) * (a - b)).sum();
+            let d2 = squared_distance(c, x);
             d2 <= bound && d2.sqrt() <= self.radius
         })
     }
@@ -104,6 +119,36 @@ impl Prototypes {
         self.ages.push(1);
         Ok(())
     }
+}
+
+/// `Σ_i (a_i − b_i)²`, summed in order.
+#[inline(always)]
+fn squared_distance(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(p, q)| (p - q) * (p - q)).sum()
+}
+
+/// [`nearest_squared`] for centres and `x` of dimension `D` (`None` if they are not).
+fn nearest_squared_of<const D: usize>(centres: &[f64], x: &[f64]) -> Option<f64> {
+    match (centres.as_chunks::<D>(), <&[f64; D]>::try_from(x)) {
+        ((centres, []), Ok(x)) => Some(nearest_squared(centres, x)),
+        _ => None,
+    }
+}
+
+/// The smallest [`squared_distance`] from `x` to the `centres` (infinite when there are none),
+/// with eight independent minima so that the loop vectorises.
+fn nearest_squared<const D: usize>(centres: &[[f64; D]], x: &[f64; D]) -> f64 {
+    let mut best = [f64::INFINITY; 8];
+    let (groups, tail) = centres.as_chunks::<8>();
+    for group in groups {
+        for (b, c) in best.iter_mut().zip(group) {
+            *b = b.min(squared_distance(c, x));
+        }
+    }
+    tail.iter()
+        .map(|c| squared_distance(c, x))
+        .chain(best)
+        .fold(f64::INFINITY, f64::min)
 }
 
 impl WorkspaceModel for Prototypes {
@@ -250,6 +295,35 @@ mod tests {
             inside += full as usize;
         }
         assert!((5_000..19_000).contains(&inside), "{inside}");
+    }
+
+    /// The vectorised 2-D search gives the bits of the plain fold over all prototypes.
+    #[test]
+    fn nearest_distance_equals_the_plain_minimum() {
+        let mut rng = BabbleRng::seed_from_u64(3);
+        for dim in [1, 2, 3] {
+            let mut ws = Prototypes::new(dim, 0.01).unwrap();
+            for count in 0..40 {
+                let x: Vec<f64> = (0..dim).map(|_| rng.random_range(-1.0..1.0)).collect();
+                let plain = ws
+                    .centres
+                    .chunks_exact(dim)
+                    .map(|c| {
+                        c.iter()
+                            .zip(&x)
+                            .map(|(a, b)| (a - b) * (a - b))
+                            .sum::<f64>()
+                    })
+                    .fold(f64::INFINITY, f64::min)
+                    .sqrt();
+                assert_eq!(
+                    ws.nearest_distance(&x).to_bits(),
+                    plain.to_bits(),
+                    "{count}"
+                );
+                ws.insert(&x).unwrap();
+            }
+        }
     }
 
     #[test]

@@ -13,7 +13,9 @@ mod rls;
 
 use crate::core::{BabbleRng, Check, InverseModel, Learner, Samples, Valid};
 use crate::error::{Error, Result, check};
-use kernels::{clear_upper_simd_state, multi_dot, sigmoid_in_place};
+use kernels::{
+    LineMatrix, all_finite, clear_upper_simd_state, hidden_layer, multi_dot, multi_dot_rows,
+};
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
@@ -136,8 +138,8 @@ pub struct Elm {
     bias: Vec<f64>,
     /// H × N, column-major: column j is the read-out of output j.
     w_out: Vec<f64>,
-    /// H × H column-major, symmetric. `P = p_scale · p`.
-    p: Vec<f64>,
+    /// H × H column-major, symmetric, columns on cache lines. `P = p_scale · p`.
+    p: LineMatrix,
     p_scale: f64,
     samples_seen: u64,
     /// Work buffers of the updates; not part of the model's state, so neither saved nor read
@@ -229,7 +231,7 @@ impl Elm {
             w_inp,
             bias,
             w_out: vec![0.0; h * n],
-            p: vec![0.0; h * h],
+            p: LineMatrix::zeros(h),
             p_scale: 1.0,
             samples_seen: 1,
             scratch: Box::default(),
@@ -241,8 +243,8 @@ impl Elm {
         let denom = eps + hv.iter().map(|v| v * v).sum::<f64>();
         elm.p_scale = 1.0 / eps;
         for j in 0..h {
-            for i in 0..h {
-                elm.p[i + j * h] = if i == j { 1.0 } else { 0.0 }
+            for (i, pij) in elm.p.col_mut(j).iter_mut().enumerate() {
+                *pij = if i == j { 1.0 } else { 0.0 }
                     - (hv[i] / denom.sqrt()) * (hv[j] / denom.sqrt());
             }
         }
@@ -278,25 +280,20 @@ impl Elm {
             Some(_) => &scaled_input(x, self.params.input_scaling.as_ref())[..],
             None => x,
         };
-        let h = out.len();
-        out.copy_from_slice(&self.bias);
-        for (col, xi) in self.w_inp.chunks_exact(h).zip(xs) {
-            out.iter_mut().zip(col).for_each(|(o, w)| *o += w * xi);
-        }
-        sigmoid_in_place(out);
+        hidden_layer(out, &self.bias, &self.w_inp, xs);
     }
 
     /// Whether `P` is exactly (bitwise) symmetric, for tests.
     pub fn is_symmetric(&self) -> bool {
         let h = self.params.hidden;
-        (0..h).all(|j| (j + 1..h).all(|i| self.p[i + j * h] == self.p[j + i * h]))
+        (0..h).all(|j| (j + 1..h).all(|i| self.p.get(i, j) == self.p.get(j, i)))
     }
 
     /// The inverse correlation matrix `P` (full, symmetric), for inspection and tests.
     pub fn correlation_inverse(&self) -> Vec<Vec<f64>> {
         let h = self.params.hidden;
         (0..h)
-            .map(|i| (0..h).map(|j| self.p_scale * self.p[i + j * h]).collect())
+            .map(|i| (0..h).map(|j| self.p_scale * self.p.get(i, j)).collect())
             .collect()
     }
 
@@ -311,6 +308,18 @@ impl Elm {
             })
             .collect()
     }
+}
+
+/// Runs `f` on this thread's work buffer of `len` values, so that predictions never allocate
+/// after a thread's first (`&self` cannot reach the learner's own buffers).
+fn with_hidden_buffer(len: usize, f: impl FnOnce(&mut [f64])) {
+    thread_local! {
+        static HIDDEN: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+    }
+    HIDDEN.with_borrow_mut(|buf| {
+        buf.resize(len, 0.0);
+        f(buf)
+    });
 }
 
 fn scaled_input(x: &[f64], scaling: Option<&InputScaling>) -> Vec<f64> {
@@ -341,22 +350,31 @@ impl InverseModel for Elm {
             self.hidden_into(x, &mut buf[..h]);
             multi_dot(&self.w_out, &buf[..h], y);
         } else {
-            // Larger layers use one buffer per thread, so that predictions never allocate
-            // after a thread's first (`&self` cannot reach the learner's own buffers).
-            thread_local! {
-                static HIDDEN: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
-            }
-            HIDDEN.with_borrow_mut(|hv| {
-                hv.resize(h, 0.0);
+            with_hidden_buffer(h, |hv| {
                 self.hidden_into(x, hv);
                 multi_dot(&self.w_out, hv, y);
             });
         }
     }
 
+    /// The hidden layers of all rows, then one pass over the read-out weights for all of them
+    /// (8 outputs' weights at a time, kept in the first-level cache): the same bits as
+    /// [`InverseModel::predict_into`] row by row. With 77 outputs (bin picking) the weights
+    /// take 154 KB and one prediction's read-out streamed them from the second-level cache.
+    fn predict_rows_into(&self, xs: &[f64], ys: &mut [f64]) {
+        let (h, m) = (self.params.hidden, self.input_dim);
+        let k = xs.len() / m;
+        with_hidden_buffer(h * k, |hs| {
+            for (x, hv) in xs.chunks_exact(m).zip(hs.chunks_exact_mut(h)) {
+                self.hidden_into(x, hv);
+            }
+            multi_dot_rows(&self.w_out, hs, h, ys);
+        });
+    }
+
     fn is_finite(&self) -> bool {
         let h = self.params.hidden;
-        self.w_out.iter().all(|v| v.is_finite()) && (0..h).all(|k| self.p[k * h + k].is_finite())
+        all_finite(&self.w_out) && (0..h).all(|k| self.p.get(k, k).is_finite())
     }
 
     fn check(&self) -> Result<()> {
@@ -366,7 +384,7 @@ impl InverseModel for Elm {
             ("input weights", self.w_inp.len(), h * m),
             ("biases", self.bias.len(), h),
             ("read-out weights", self.w_out.len(), h * n),
-            ("P", self.p.len(), h * h),
+            ("P", self.p.dim() * self.p.dim(), h * h),
         ];
         for (what, got, expected) in sizes {
             if got != expected {
@@ -430,6 +448,28 @@ mod tests {
         // W1 = P1 h y1ᵀ reproduces y1 up to the ε ridge: y = y1 · hᵀh / (ε + hᵀh).
         for (a, b) in y.iter().zip([0.1, 0.5, -0.2]) {
             assert!((a - b).abs() < 1e-4 * b.abs(), "{y:?}");
+        }
+    }
+
+    /// Predictions of several targets at once have the bits of one at a time.
+    #[test]
+    fn predictions_of_rows_equal_single_predictions() {
+        for hidden in [250, 600] {
+            let model = elm(ElmParams {
+                hidden,
+                ..ElmParams::default()
+            });
+            let xs = [0.1, 0.2, -0.4, 0.3, 0.0, 0.0, 0.7, -0.1];
+            let mut rows = vec![f64::NAN; 4 * 3];
+            model.predict_rows_into(&xs, &mut rows);
+            for (x, row) in xs.chunks_exact(2).zip(rows.chunks_exact(3)) {
+                let one = model.predict(x);
+                assert!(
+                    row.iter()
+                        .zip(&one)
+                        .all(|(a, b)| a.to_bits() == b.to_bits())
+                );
+            }
         }
     }
 
