@@ -47,7 +47,27 @@ pub struct Prototypes {
     radius: f64,
     centres: Vec<f64>,
     ages: Vec<u64>,
+    #[serde(skip)]
+    lanes: Lanes,
 }
+
+/// The prototypes again, eight to a block and by dimension within a block (value `k` of
+/// prototype `8 b + j` at `8 d b + 8 k + j`; an incomplete last block padded with +∞), so that
+/// the search of a task space above 3-D runs on whole vectors: a 6-D via-point task grows to
+/// 11,000 prototypes, and their one-by-one scan was about 40 % of its run time. Derived from
+/// the centres, so neither saved nor compared; rebuilt when it does not match them (after
+/// loading).
+#[derive(Clone, Debug, Default)]
+struct Lanes(Vec<f64>);
+
+impl PartialEq for Lanes {
+    fn eq(&self, _: &Lanes) -> bool {
+        true
+    }
+}
+
+/// Prototypes per block of [`Lanes`].
+const LANES: usize = 8;
 
 impl Prototypes {
     /// An empty model in `dim`-dimensional task space with sphere radius `gamma` (> 0).
@@ -59,6 +79,7 @@ impl Prototypes {
             radius: gamma,
             centres: Vec::new(),
             ages: Vec::new(),
+            lanes: Lanes::default(),
         })
     }
 
@@ -93,20 +114,62 @@ impl Prototypes {
     }
 
     /// Whether some prototype lies within γ of `x`: exactly `nearest_distance(x) <= γ`, as the
-    /// square root is monotonic, but it stops at the first such prototype. Newest first: seeds
-    /// favour young prototypes (7), so outcomes mostly land near recent ones. With thousands
-    /// of prototypes (a 6-D via-point task grows to 11,000) the full scan was most of an episode.
-    /// In 2-D and 3-D the vectorised full search is as fast (hundreds of prototypes).
+    /// square root is monotonic, but it stops at the first block of eight that holds one.
+    /// Newest first: seeds favour young prototypes (7), so outcomes mostly land near recent
+    /// ones. In 2-D and 3-D the vectorised full search is as fast (hundreds of prototypes).
     fn within_radius(&self, x: &[f64]) -> bool {
-        if matches!(self.dim, 2 | 3) {
+        if matches!(self.dim, 2 | 3) || !self.lanes_match() {
             return self.nearest_distance(x) <= self.radius;
         }
         // Squared distances above this bound cannot have a root ≤ γ; it spares most roots.
         let bound = self.radius * self.radius * (1.0 + 8.0 * f64::EPSILON);
-        self.centres.chunks_exact(self.dim).rev().any(|c| {
-            let d2 = squared_distance(c, x);
-            d2 <= bound && d2.sqrt() <= self.radius
+        // Each distance is summed over the dimensions in order, the bits of `squared_distance`.
+        self.lanes.0.rchunks_exact(LANES * self.dim).any(|block| {
+            let mut sums = [0.0f64; LANES];
+            for (lane, &xk) in block.chunks_exact(LANES).zip(x) {
+                for (sum, &c) in sums.iter_mut().zip(lane) {
+                    let t = c - xk;
+                    *sum += t * t;
+                }
+            }
+            sums.iter()
+                .any(|&d2| d2 <= bound && d2.sqrt() <= self.radius)
         })
+    }
+
+    /// Whether [`Lanes`] holds exactly the centres' blocks.
+    fn lanes_match(&self) -> bool {
+        self.lanes.0.len() == self.ages.len().div_ceil(LANES) * LANES * self.dim
+    }
+
+    /// Appends `x` as a prototype (centres, age 1 and lanes; the lanes rebuilt if stale).
+    fn push(&mut self, x: &[f64]) {
+        let stale = !self.lanes_match();
+        let n = self.ages.len();
+        self.centres.extend_from_slice(x);
+        self.ages.push(1);
+        if stale {
+            self.lanes.0.clear();
+            for i in 0..self.ages.len() {
+                self.put_lane(i);
+            }
+        } else {
+            self.put_lane(n);
+        }
+    }
+
+    /// Writes prototype `i` into its block (which it opens when it is the block's first).
+    fn put_lane(&mut self, i: usize) {
+        let d = self.dim;
+        if i % LANES == 0 {
+            self.lanes
+                .0
+                .resize(self.lanes.0.len() + LANES * d, f64::INFINITY);
+        }
+        let base = (i / LANES) * LANES * d + i % LANES;
+        for k in 0..d {
+            self.lanes.0[base + k * LANES] = self.centres[i * d + k];
+        }
     }
 
     /// Adds `x` as a prototype regardless of distance (used for the initial outcome).
@@ -115,8 +178,7 @@ impl Prototypes {
             return Err(Error::dimension("prototype", self.dim, x.len()));
         }
         check::finite("prototype", x)?;
-        self.centres.extend_from_slice(x);
-        self.ages.push(1);
+        self.push(x);
         Ok(())
     }
 }
@@ -177,8 +239,7 @@ impl WorkspaceModel for Prototypes {
         if x.len() != self.dim || x.iter().any(|v| !v.is_finite()) || self.within_radius(x) {
             return false;
         }
-        self.centres.extend_from_slice(x);
-        self.ages.push(1);
+        self.push(x);
         true
     }
     fn contains(&self, x: &[f64]) -> bool {
@@ -295,6 +356,18 @@ mod tests {
             inside += full as usize;
         }
         assert!((5_000..19_000).contains(&inside), "{inside}");
+        // Loaded from a file the lanes are missing, and are rebuilt by the next new prototype.
+        let mut loaded: Prototypes =
+            serde_json::from_str(&serde_json::to_string(&ws).unwrap()).unwrap();
+        assert!(!loaded.lanes_match());
+        assert!(loaded.integrate(&[5.0; 6]));
+        assert!(loaded.lanes_match());
+        for k in 0..2_000 {
+            let x: Vec<f64> = (0..6).map(|_| rng.random::<f64>() * 1.2 - 0.1).collect();
+            let full = loaded.nearest_distance(&x) <= gamma;
+            assert_eq!(loaded.contains(&x), full, "{k}");
+        }
+        assert!(loaded.contains(&[5.0; 6]));
     }
 
     /// The vectorised 2-D search gives the bits of the plain fold over all prototypes.
