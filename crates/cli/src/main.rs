@@ -48,6 +48,8 @@ enum Learner {
     Elm,
     /// Locally linear model.
     Llm,
+    /// The ELM with a locally linear model of its residual.
+    Hybrid,
 }
 
 impl From<Learner> for LearnerKind {
@@ -55,6 +57,7 @@ impl From<Learner> for LearnerKind {
         match l {
             Learner::Elm => LearnerKind::Elm,
             Learner::Llm => LearnerKind::Llm,
+            Learner::Hybrid => LearnerKind::Hybrid,
         }
     }
 }
@@ -87,7 +90,7 @@ struct Settings {
     /// Seed of the run's random stream (for trials: of the first trial).
     #[arg(long, allow_negative_numbers = true)]
     seed: Option<u64>,
-    /// Inverse-model learner: elm or llm (trials: a comma-separated list, e.g. elm,llm).
+    /// Inverse-model learner: elm, llm or hybrid (trials: a comma-separated list, e.g. elm,llm,hybrid).
     #[arg(long, value_delimiter = ',')]
     learner: Vec<Learner>,
     /// Built-in demonstration of via-points: arc, s or m.

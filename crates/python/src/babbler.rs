@@ -14,7 +14,9 @@ use skill_babbling::core::{
     Proposal, Prototypes, Rows, WorkspaceModel, predict_clipped,
 };
 use skill_babbling::experiments::{Config, Experiment, Skill};
-use skill_babbling::learners::{AnyLearner, AnyModel, Babbler, ElmParams, LlmParams};
+use skill_babbling::learners::{
+    AnyLearner, AnyModel, Babbler, ElmParams, HybridParams, LlmParams,
+};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -75,6 +77,7 @@ fn learner_arg(obj: Option<&Bound<'_, PyAny>>, gamma: f64) -> PyResult<AnyLearne
             skill_babbling::learners::LearnerKind::Elm,
             &ElmParams::default(),
             &LlmParams::default(),
+            &HybridParams::default(),
         )
         .map_err(lib_err);
     };
@@ -84,7 +87,8 @@ fn learner_arg(obj: Option<&Bound<'_, PyAny>>, gamma: f64) -> PyResult<AnyLearne
         from_python(&obj.call_method0("_settings")?, "learner")?
     } else {
         return Err(PyTypeError::new_err(format!(
-            "`learner` must be \"elm\", \"llm\", sb.Elm(...) or sb.Llm(...), got {}",
+            "`learner` must be \"elm\", \"llm\", \"hybrid\", sb.Elm(...), sb.Llm(...) or \
+             sb.Hybrid(...), got {}",
             obj.repr()?
         )));
     };
@@ -99,19 +103,38 @@ fn learner_arg(obj: Option<&Bound<'_, PyAny>>, gamma: f64) -> PyResult<AnyLearne
             radius: gamma,
             ..LlmParams::default()
         }),
+        // The ELM's defaults for its global part, the LLM's (d = γ) for its residual.
+        "hybrid" => Ok(serde_json::json!({
+            "elm": ElmParams::default(),
+            "residual": HybridParams {
+                radius: gamma,
+                ..HybridParams::default()
+            },
+        })),
         _ => {
             return Err(PyValueError::new_err(format!(
-                "`learner` = {kind:?}: must be \"elm\" or \"llm\""
+                "`learner` = {kind:?}: must be \"elm\", \"llm\" or \"hybrid\""
             )));
         }
     }
     .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    fill_defaults(&mut value, defaults);
+    serde_json::from_value(value).map_err(|e| PyValueError::new_err(format!("`learner`: {e}")))
+}
+
+/// Adds every key of `defaults` that `value` lacks, recursively into objects (the hybrid's
+/// `elm` and `residual` settings).
+fn fill_defaults(value: &mut serde_json::Value, defaults: serde_json::Value) {
     if let (Some(v), serde_json::Value::Object(d)) = (value.as_object_mut(), defaults) {
         for (k, x) in d {
-            v.entry(k).or_insert(x);
+            match v.get_mut(&k) {
+                Some(given) => fill_defaults(given, x),
+                None => {
+                    v.insert(k, x);
+                }
+            }
         }
     }
-    serde_json::from_value(value).map_err(|e| PyValueError::new_err(format!("`learner`: {e}")))
 }
 
 fn build_custom(
@@ -186,7 +209,8 @@ pub(crate) fn write_skill(
 /// - ``sigma_task``: σ_tsk, spread of the targets around the seed, task-space units
 ///   (default 0.75 γ).
 /// - ``bounds``: ``(lower, upper)``, each shape (N,): every proposed action is clipped to it.
-/// - ``learner``: ``"elm"``, ``"llm"``, ``sb.Elm(...)`` or ``sb.Llm(...)``.
+/// - ``learner``: ``"elm"``, ``"llm"``, ``"hybrid"``, ``sb.Elm(...)``, ``sb.Llm(...)`` or
+///   ``sb.Hybrid(...)``.
 /// - ``criteria``: extra weighting criteria: ``sb.Softmax``, ``sb.InRegion``, ``sb.Feasible``,
 ///   ``sb.Direction`` or callables ``(seed (M,), targets (R, M), actions (R, N), outcomes (R, M))
 ///   -> R weights``.
@@ -630,7 +654,7 @@ impl PyBabbler {
         }
     }
 
-    /// The learner's kind, ``"elm"`` or ``"llm"``.
+    /// The learner's kind, ``"elm"``, ``"llm"`` or ``"hybrid"``.
     #[getter]
     fn learner(&self) -> &'static str {
         self.inner.model().kind().name()

@@ -71,6 +71,30 @@ class Llm:
         return d
 
 
+@dataclass(frozen=True)
+class Hybrid:
+    """Settings of the hybrid learner, the ELM with a locally linear model of its residual:
+    the residual's radius d (task-space units, default γ) and learning_rate η (default 0.25),
+    and ``elm``, the global part's settings (an ``Elm``, default the paper's)."""
+
+    radius: Optional[float] = None
+    learning_rate: Optional[float] = None
+    elm: Optional[Elm] = None
+
+    def _settings(self) -> Dict[str, Any]:
+        residual = {
+            k: v
+            for k, v in (("radius", self.radius), ("learning_rate", self.learning_rate))
+            if v is not None
+        }
+        d: Dict[str, Any] = {"kind": "hybrid", "residual": residual}
+        if self.elm is not None:
+            elm = self.elm._settings()
+            del elm["kind"]
+            d["elm"] = elm
+        return d
+
+
 def run_experiment(
     name: str,
     seed: Optional[int] = None,
@@ -114,6 +138,7 @@ __all__ = [
     "Skill",
     "Elm",
     "Llm",
+    "Hybrid",
     "Softmax",
     "InRegion",
     "Feasible",

@@ -7,7 +7,7 @@ pub use super::tasks::{BinSettings, ViaSettings};
 use super::tasks::{bin_task, via_task};
 use crate::core::{Check, Valid};
 use crate::error::{Error, Result};
-use crate::learners::{AnyLearner, ElmParams, LearnerKind, LlmParams};
+use crate::learners::{AnyLearner, ElmParams, HybridParams, LearnerKind, LlmParams};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -141,6 +141,10 @@ pub struct Config {
     pub elm: ElmParams,
     /// LLM settings; `radius` d defaults to `gamma`, as in the paper.
     pub llm: LlmParams,
+    /// The hybrid's residual model (its ELM has the `[elm]` settings); `radius` d defaults to
+    /// `gamma`, as the LLM's.
+    #[serde(default)]
+    pub hybrid: HybridParams,
     /// Whether `elm.input_range` still has its default, which the via-point task replaces by
     /// the paper's 2/V when resolving.
     #[serde(skip)]
@@ -197,6 +201,8 @@ impl Config {
             elm: ElmParams::default(),
             // Sect. 4.2: d = γ, η = 0.25.
             llm: LlmParams::default(),
+            // Not in the paper: the LLM's d = γ and η = 0.25 for the residual (docs/design.md §2).
+            hybrid: HybridParams::default(),
             elm_range_default: true,
         };
         let mut preset = match experiment {
@@ -246,6 +252,7 @@ impl Config {
             },
         };
         preset.llm.radius = preset.gamma;
+        preset.hybrid.radius = preset.gamma;
         preset
     }
 
@@ -276,14 +283,14 @@ impl Config {
                 )));
             }
         }
-        let radius_given = user
-            .get("llm")
-            .and_then(|t| t.as_table())
-            .is_some_and(|t| t.contains_key("radius"));
-        let range_given = user
-            .get("elm")
-            .and_then(|t| t.as_table())
-            .is_some_and(|t| t.contains_key("input_range"));
+        let given = |section: &str, key: &str| {
+            user.get(section)
+                .and_then(|t| t.as_table())
+                .is_some_and(|t| t.contains_key(key))
+        };
+        let radius_given = given("llm", "radius");
+        let hybrid_radius_given = given("hybrid", "radius");
+        let range_given = given("elm", "input_range");
         let mut merged = toml::Table::try_from(Config::preset(experiment))
             .map_err(|e| invalid(e.to_string()))?;
         merge(&mut merged, user);
@@ -291,6 +298,9 @@ impl Config {
         config.elm_range_default = !range_given;
         if !radius_given {
             config.llm.radius = config.gamma;
+        }
+        if !hybrid_radius_given {
+            config.hybrid.radius = config.gamma;
         }
         Ok(config)
     }
@@ -389,7 +399,7 @@ impl Config {
 
     /// The learner these settings select, checked.
     pub fn learner(&self) -> Result<AnyLearner> {
-        AnyLearner::new(self.learner, &self.elm, &self.llm)
+        AnyLearner::new(self.learner, &self.elm, &self.llm, &self.hybrid)
     }
 
     /// The resolved settings as TOML.
@@ -439,6 +449,7 @@ impl Check for Config {
         crate::error::check::level("sigma_act", sa)?;
         self.elm.check_ref()?;
         self.llm.check_ref()?;
+        self.hybrid.check_ref()?;
         Ok(())
     }
 }
@@ -459,6 +470,7 @@ impl Config {
         let learner = match self.learner {
             LearnerKind::Elm => "",
             LearnerKind::Llm => "-llm",
+            LearnerKind::Hybrid => "-hybrid",
         };
         format!(
             "{}{variant}{learner}-seed{}",

@@ -397,7 +397,7 @@ pub struct MemoryEstimate {
     /// state and the checkpoint's JSON text (about 20 bytes a number), and the read-out
     /// (3 · 8·H·N).
     pub at_start: u64,
-    /// What it may grow to: the LLM adds a centre (8 + 8 + 20 bytes for each of its
+    /// What it may grow to: the LLM (and the hybrid's residual, `hybrid.radius`) adds a centre (8 + 8 + 20 bytes for each of its
     /// M + N·M + N numbers, as above) for a sample farther than `llm.radius` d from every
     /// centre, so its centres are d apart: at most one per sample, and at most as many as
     /// balls of radius d/2 fit into the outcome region grown by d/2, where that region is
@@ -423,32 +423,37 @@ pub fn memory_estimate(config: &Config) -> MemoryEstimate {
         // The tool point lies within shoulder-to-flange plus tool of the shoulder (0.9 m).
         ExperimentKind::BinPicking => (100, 3, Some((1.0, 3))),
     };
-    match config.learner {
-        LearnerKind::Elm => {
-            let h = config.elm.hidden as u64;
-            let need = PER_NUMBER * h * h + 3 * 8 * h * n;
-            MemoryEstimate {
-                at_start: need,
-                at_most: need,
-            }
+    let elm = || {
+        let h = config.elm.hidden as u64;
+        PER_NUMBER * h * h + 3 * 8 * h * n
+    };
+    // (at start, at most) of an LLM of radius d.
+    let llm = |d: f64| {
+        let per_centre = PER_NUMBER * (m + n * m + n);
+        let samples = config
+            .episodes
+            .saturating_mul(config.rollouts as u64)
+            .saturating_add(1);
+        let packing = region.map_or(f64::INFINITY, |(radius, dim)| {
+            let half = 0.5 * d;
+            ((radius + half) / half).powi(dim)
+        });
+        let centres = (samples as f64).min(packing);
+        (
+            per_centre,
+            (per_centre as f64 * centres).min(u64::MAX as f64) as u64,
+        )
+    };
+    let (at_start, at_most) = match config.learner {
+        LearnerKind::Elm => (elm(), elm()),
+        LearnerKind::Llm => llm(config.llm.radius),
+        // The ELM and an LLM of its residual, which grows as the LLM does.
+        LearnerKind::Hybrid => {
+            let (start, most) = llm(config.hybrid.radius);
+            (elm().saturating_add(start), elm().saturating_add(most))
         }
-        LearnerKind::Llm => {
-            let per_centre = PER_NUMBER * (m + n * m + n);
-            let samples = config
-                .episodes
-                .saturating_mul(config.rollouts as u64)
-                .saturating_add(1);
-            let packing = region.map_or(f64::INFINITY, |(radius, dim)| {
-                let half = 0.5 * config.llm.radius;
-                ((radius + half) / half).powi(dim)
-            });
-            let centres = (samples as f64).min(packing);
-            MemoryEstimate {
-                at_start: per_centre,
-                at_most: (per_centre as f64 * centres).min(u64::MAX as f64) as u64,
-            }
-        }
-    }
+    };
+    MemoryEstimate { at_start, at_most }
 }
 
 /// The memory the operating system says is available, where it says so (Linux).
@@ -470,12 +475,15 @@ fn check_memory(config: &Config, monitor: Option<&Arc<dyn RunMonitor>>) -> Resul
     if estimate.at_most > have
         && let Some(m) = monitor
     {
+        let (what, setting, radius) = match config.learner {
+            crate::learners::LearnerKind::Hybrid => ("hybrid", "hybrid.radius", config.hybrid.radius),
+            _ => ("LLM", "llm.radius", config.llm.radius),
+        };
         m.warning(&format!(
-            "the LLM may grow to {:.1} GiB, and {:.1} GiB are available: it adds at most a \
-             centre per sample, each at least `llm.radius` = {} from the others",
+            "the {what} may grow to {:.1} GiB, and {:.1} GiB are available: it adds at most a \
+             centre per sample, each at least `{setting}` = {radius} from the others",
             gib(estimate.at_most),
             gib(have),
-            config.llm.radius
         ));
     }
     let need = estimate.at_start;

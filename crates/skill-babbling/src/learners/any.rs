@@ -5,7 +5,7 @@ use crate::core::{
     BabbleRng, Check, InverseModel, Learner, Prototypes, Samples, SkillBabbler, Valid,
 };
 use crate::error::{Error, Result};
-use crate::learners::{Elm, ElmParams, Llm, LlmParams};
+use crate::learners::{Elm, ElmParams, Hybrid, HybridLearner, HybridParams, Llm, LlmParams};
 use serde::{Deserialize, Serialize};
 
 /// The babbler with any of the library's learners and the paper's workspace model: one
@@ -20,17 +20,20 @@ pub enum LearnerKind {
     Elm,
     /// Locally linear model (Appendix).
     Llm,
+    /// The ELM with a locally linear model of its residual (not in the paper; docs/design.md §2).
+    Hybrid,
 }
 
 impl LearnerKind {
     /// Every learner, in the order tables list them.
-    pub const ALL: [LearnerKind; 2] = [LearnerKind::Elm, LearnerKind::Llm];
+    pub const ALL: [LearnerKind; 3] = [LearnerKind::Elm, LearnerKind::Llm, LearnerKind::Hybrid];
 
     /// The name used in files, folders, flags and tables.
     pub fn name(self) -> &'static str {
         match self {
             LearnerKind::Elm => "elm",
             LearnerKind::Llm => "llm",
+            LearnerKind::Hybrid => "hybrid",
         }
     }
 }
@@ -47,7 +50,7 @@ impl std::str::FromStr for LearnerKind {
         LearnerKind::ALL
             .into_iter()
             .find(|l| l.name() == s)
-            .ok_or_else(|| Error::setting("learner", format!("`{s}`"), "`elm` or `llm`"))
+            .ok_or_else(|| Error::setting("learner", format!("`{s}`"), "`elm`, `llm` or `hybrid`"))
     }
 }
 
@@ -59,14 +62,26 @@ pub enum AnyLearner {
     Elm(Valid<ElmParams>),
     /// An LLM.
     Llm(Valid<LlmParams>),
+    /// An ELM with an LLM of its residual.
+    Hybrid(HybridLearner),
 }
 
 impl AnyLearner {
-    /// The learner `kind` with its settings (the other one's are ignored), checked.
-    pub fn new(kind: LearnerKind, elm: &ElmParams, llm: &LlmParams) -> Result<Self> {
+    /// The learner `kind` with its settings (the others' are ignored), checked. The hybrid's
+    /// global part has the ELM's settings `elm`.
+    pub fn new(
+        kind: LearnerKind,
+        elm: &ElmParams,
+        llm: &LlmParams,
+        hybrid: &HybridParams,
+    ) -> Result<Self> {
         Ok(match kind {
             LearnerKind::Elm => AnyLearner::Elm(elm.clone().check()?),
             LearnerKind::Llm => AnyLearner::Llm(llm.clone().check()?),
+            LearnerKind::Hybrid => AnyLearner::Hybrid(HybridLearner {
+                elm: elm.clone().check()?,
+                residual: hybrid.clone().check()?,
+            }),
         })
     }
 
@@ -75,19 +90,29 @@ impl AnyLearner {
         match self {
             AnyLearner::Elm(_) => LearnerKind::Elm,
             AnyLearner::Llm(_) => LearnerKind::Llm,
+            AnyLearner::Hybrid(_) => LearnerKind::Hybrid,
         }
     }
 
     /// A one-line description for summaries, e.g. `elm (H = 250, weighted RLS rule, batch update)`.
     pub fn describe(&self) -> String {
-        match self {
-            AnyLearner::Elm(p) => format!(
-                "elm (H = {}, {} RLS rule, {} update)",
+        let elm = |p: &ElmParams| {
+            format!(
+                "H = {}, {} RLS rule, {} update",
                 p.hidden,
                 kebab(&p.rule),
                 kebab(&p.update)
-            ),
+            )
+        };
+        match self {
+            AnyLearner::Elm(p) => format!("elm ({})", elm(p)),
             AnyLearner::Llm(p) => format!("llm (d = {}, η = {})", p.radius, p.learning_rate),
+            AnyLearner::Hybrid(h) => format!(
+                "hybrid (ELM: {}; residual LLM: d = {}, η = {})",
+                elm(&h.elm),
+                h.residual.radius,
+                h.residual.learning_rate
+            ),
         }
     }
 }
@@ -111,12 +136,19 @@ impl From<Valid<LlmParams>> for AnyLearner {
     }
 }
 
+impl From<HybridLearner> for AnyLearner {
+    fn from(p: HybridLearner) -> Self {
+        AnyLearner::Hybrid(p)
+    }
+}
+
 impl Learner for AnyLearner {
     type Model = AnyModel;
     fn init(&self, x_ini: &[f64], y_ini: &[f64], rng: &mut BabbleRng) -> Result<AnyModel> {
         Ok(match self {
             AnyLearner::Elm(p) => AnyModel::Elm(p.init(x_ini, y_ini, rng)?),
             AnyLearner::Llm(p) => AnyModel::Llm(p.init(x_ini, y_ini, rng)?),
+            AnyLearner::Hybrid(p) => AnyModel::Hybrid(p.init(x_ini, y_ini, rng)?),
         })
     }
 }
@@ -129,6 +161,8 @@ pub enum AnyModel {
     Elm(Elm),
     /// Locally linear model.
     Llm(Llm),
+    /// ELM plus a locally linear model of its residual.
+    Hybrid(Hybrid),
 }
 
 impl AnyModel {
@@ -136,6 +170,7 @@ impl AnyModel {
         match self {
             AnyModel::Elm(m) => m,
             AnyModel::Llm(m) => m,
+            AnyModel::Hybrid(m) => m,
         }
     }
 
@@ -144,6 +179,7 @@ impl AnyModel {
         match self {
             AnyModel::Elm(_) => LearnerKind::Elm,
             AnyModel::Llm(_) => LearnerKind::Llm,
+            AnyModel::Hybrid(_) => LearnerKind::Hybrid,
         }
     }
 }
@@ -162,6 +198,7 @@ impl InverseModel for AnyModel {
         match self {
             AnyModel::Elm(m) => m.learn(samples),
             AnyModel::Llm(m) => m.learn(samples),
+            AnyModel::Hybrid(m) => m.learn(samples),
         }
     }
     fn is_finite(&self) -> bool {

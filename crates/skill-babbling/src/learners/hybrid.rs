@@ -1,0 +1,396 @@
+//! Hybrid learner: the paper's ELM with a locally linear model of its residual.
+//!
+//! `y(x) = y_E(x) + y_L(x)`: `y_E` is the ELM (weighted RLS, [`super::elm`]) and `y_L` a
+//! locally linear model ([`super::llm`]) of what the ELM leaves over,
+//!
+//! `y_L(x) = Σ_l ψ_l(x) (W_l x̂_l + b_l)`, `x̂_l = (x − p_l)/d`, ψ the normalised Gaussians.
+//!
+//! Training, per episode of samples `(x_n, y_n, w_n)`:
+//! 1. the ELM learns the samples `(x_n, y_n, w_n)` as on its own, so the global part is exactly
+//!    the paper's ELM and bootstraps as fast;
+//! 2. the residual model learns `(x_n, y_n − y_E(x_n), w_n)` with the ELM *after* step 1, by the
+//!    LLM's rule (a centre where none lies within d, then the capped gradient step). Its error
+//!    is `y_n − y_E(x_n) − y_L(x_n) = y_n − y(x_n)`, the hybrid's own error at the sample.
+//!
+//! The residual model starts at zero (one centre at `x_ini` with `W = 0`, `b = 0`), so before
+//! any learning the hybrid is the ELM. It needs no gate: while the ELM still moves by
+//! decimetres per episode the residual's targets move with it and its gradient steps (a share
+//! `≤ 2 η w` of the error per sample) stay small against the ELM's least-squares fit; once the
+//! ELM has settled (its error flattens at about 2 cm on the 10-joint arm, the limit of its
+//! 250 fixed features over everything it has seen), the residual has a stationary target and
+//! removes it locally, as the LLM does. docs/design.md §2 has the measurements behind the
+//! choice.
+
+use crate::core::{BabbleRng, Check, InverseModel, Learner, Samples, Valid};
+use crate::error::{Error, Result, check};
+use crate::learners::{Elm, ElmParams, Llm, LlmParams};
+use serde::{Deserialize, Serialize};
+
+/// Settings of the hybrid's residual model (`[hybrid]`); its ELM has the ELM's settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct HybridParams {
+    /// d, radius of the residual's local models (finite, > 0): a new centre is added where
+    /// none is within d. Experiments default it to γ, like the LLM's.
+    pub radius: f64,
+    /// η, learning rate of the residual's gradient step (in (0, 1]; default 0.25, the LLM's).
+    pub learning_rate: f64,
+}
+
+impl Default for HybridParams {
+    fn default() -> Self {
+        let llm = LlmParams::default();
+        HybridParams {
+            radius: llm.radius,
+            learning_rate: llm.learning_rate,
+        }
+    }
+}
+
+impl HybridParams {
+    /// The residual model's settings as an LLM's.
+    fn residual(&self) -> LlmParams {
+        LlmParams {
+            radius: self.radius,
+            learning_rate: self.learning_rate,
+        }
+    }
+}
+
+impl Check for HybridParams {
+    fn check_ref(&self) -> Result<()> {
+        // The LLM's ranges, named as the hybrid's settings.
+        check::in_range("hybrid.radius", self.radius, 1e-6, 1e6)?;
+        check::in_range("hybrid.learning_rate", self.learning_rate, 1e-9, 1.0)?;
+        Ok(())
+    }
+}
+
+/// The hybrid learner: the ELM's settings and the residual model's, both checked.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HybridLearner {
+    /// The global ELM.
+    pub elm: Valid<ElmParams>,
+    /// The residual LLM.
+    pub residual: Valid<HybridParams>,
+}
+
+impl Learner for HybridLearner {
+    type Model = Hybrid;
+
+    /// Draws the ELM's hidden layer from `rng`, as the ELM does; the residual draws nothing.
+    fn init(&self, x_ini: &[f64], y_ini: &[f64], rng: &mut BabbleRng) -> Result<Hybrid> {
+        let elm = Elm::new(self.elm.clone(), x_ini, y_ini, rng)?;
+        let residual = Llm::new(
+            self.residual.residual().check()?,
+            x_ini,
+            &vec![0.0; y_ini.len()],
+        )?;
+        Ok(Hybrid {
+            params: self.residual.clone().into_inner(),
+            elm,
+            residual,
+            targets: Samples::default(),
+        })
+    }
+}
+
+/// A trained hybrid model; see the [module docs](self).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Hybrid {
+    params: HybridParams,
+    elm: Elm,
+    residual: Llm,
+    /// The residual's samples of one episode: a work buffer, not state (a resumed model grows
+    /// it again in its first episode).
+    #[serde(skip)]
+    targets: Samples,
+}
+
+impl Hybrid {
+    /// The residual model's settings.
+    pub fn params(&self) -> &HybridParams {
+        &self.params
+    }
+
+    /// The global part, the ELM.
+    pub fn elm(&self) -> &Elm {
+        &self.elm
+    }
+
+    /// The residual part, an LLM of `y − y_E`.
+    pub fn residual(&self) -> &Llm {
+        &self.residual
+    }
+
+    /// L, the number of the residual's local models.
+    pub fn centres(&self) -> usize {
+        self.residual.centres()
+    }
+}
+
+impl InverseModel for Hybrid {
+    fn input_dim(&self) -> usize {
+        self.elm.input_dim()
+    }
+
+    fn output_dim(&self) -> usize {
+        self.elm.output_dim()
+    }
+
+    /// Allocates nothing for up to 128 outputs (the residual's part needs a buffer).
+    fn predict_into(&self, x: &[f64], y: &mut [f64]) {
+        self.elm.predict_into(x, y);
+        let mut buf = [0.0; 128];
+        let mut heap;
+        let r: &mut [f64] = if y.len() <= buf.len() {
+            &mut buf[..y.len()]
+        } else {
+            heap = vec![0.0; y.len()];
+            &mut heap
+        };
+        self.residual.predict_into(x, r);
+        y.iter_mut().zip(r.iter()).for_each(|(a, b)| *a += b);
+    }
+
+    fn learn(&mut self, samples: &Samples) {
+        if samples.is_empty() {
+            return;
+        }
+        self.elm.learn(samples);
+        let (m, n) = (self.input_dim(), self.output_dim());
+        if self.targets.input_dim() != m || self.targets.output_dim() != n {
+            self.targets = Samples::new(m, n);
+        }
+        self.targets.clear();
+        let mut r = vec![0.0; n];
+        for i in 0..samples.len() {
+            let (x, y) = (samples.input(i), samples.output(i));
+            self.elm.predict_into(x, &mut r);
+            r.iter_mut().zip(y).for_each(|(ri, yi)| *ri = yi - *ri);
+            self.targets.push(x, &r, samples.weight(i));
+        }
+        self.residual.learn(&self.targets);
+    }
+
+    fn is_finite(&self) -> bool {
+        self.elm.is_finite() && self.residual.is_finite()
+    }
+
+    fn check(&self) -> Result<()> {
+        self.params.check_ref()?;
+        self.elm.check()?;
+        self.residual.check()?;
+        let (e, l) = (&self.elm, &self.residual);
+        if e.input_dim() != l.input_dim() || e.output_dim() != l.output_dim() {
+            return Err(Error::IncompatibleState(format!(
+                "hybrid of an ELM {} → {} and a residual {} → {}",
+                e.input_dim(),
+                e.output_dim(),
+                l.input_dim(),
+                l.output_dim()
+            )));
+        }
+        if l.params() != &self.params.residual() {
+            return Err(Error::IncompatibleState(
+                "hybrid residual's settings differ from the hybrid's".into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::{BabblingParams, GaussianNoise, Prototypes, SkillBabbler};
+    use crate::evaluation::metrics::{error_stats, reaching_errors};
+    use crate::tasks::planar_arm::{PlanarArm, paper_test_sets};
+    use rand::{RngExt, SeedableRng};
+
+    fn learner(hidden: usize) -> HybridLearner {
+        HybridLearner {
+            elm: ElmParams {
+                hidden,
+                ..ElmParams::default()
+            }
+            .check()
+            .unwrap(),
+            residual: HybridParams::default().check().unwrap(),
+        }
+    }
+
+    /// Random batches of a smooth 2 → 3 map on [−0.5, 0.5]².
+    fn batches(seed: u64, count: usize) -> Vec<Samples> {
+        let mut rng = BabbleRng::seed_from_u64(seed);
+        (0..count)
+            .map(|_| {
+                let mut s = Samples::new(2, 3);
+                for _ in 0..10 {
+                    let x = [rng.random_range(-0.5..0.5), rng.random_range(-0.5..0.5)];
+                    let y = [x[0] + x[1], (6.0 * x[0]).sin(), (5.0 * x[1]).cos() * x[0]];
+                    s.push(&x, &y, rng.random_range(0.1..1.0));
+                }
+                s
+            })
+            .collect()
+    }
+
+    fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(u, v)| (u - v).abs())
+            .fold(0.0, f64::max)
+    }
+
+    const X1: [f64; 2] = [0.1, -0.2];
+    const Y1: [f64; 3] = [0.3, 0.5, -0.1];
+
+    #[test]
+    fn global_part_is_the_elm_and_the_sum_is_the_prediction() {
+        let l = learner(60);
+        let mut hybrid = l.init(&X1, &Y1, &mut BabbleRng::seed_from_u64(5)).unwrap();
+        let mut elm = Elm::new(l.elm.clone(), &X1, &Y1, &mut BabbleRng::seed_from_u64(5)).unwrap();
+        // The residual starts at zero: the untrained hybrid is the ELM.
+        for x in [[0.1, -0.2], [0.4, 0.3], [-2.0, 1.0]] {
+            assert_eq!(hybrid.predict(&x), elm.predict(&x));
+        }
+        let data = batches(1, 40);
+        for b in &data {
+            hybrid.learn(b);
+            elm.learn(b);
+        }
+        assert!(hybrid.centres() > 5, "{} centres", hybrid.centres());
+        for x in [[0.1, -0.2], [0.4, 0.3], [-0.3, 0.05]] {
+            // The ELM learns the samples as on its own, bit for bit.
+            assert_eq!(hybrid.elm().predict(&x), elm.predict(&x));
+            let sum: Vec<f64> = elm
+                .predict(&x)
+                .iter()
+                .zip(hybrid.residual().predict(&x))
+                .map(|(a, b)| a + b)
+                .collect();
+            assert!(max_diff(&hybrid.predict(&x), &sum) < 1e-15);
+        }
+    }
+
+    #[test]
+    fn residual_lowers_the_error_of_a_small_elm() {
+        // 20 hidden neurons cannot represent the map; the residual takes up what they leave.
+        let l = learner(20);
+        let mut hybrid = l.init(&X1, &Y1, &mut BabbleRng::seed_from_u64(2)).unwrap();
+        for b in &batches(3, 400) {
+            hybrid.learn(b);
+        }
+        let test = batches(4, 5);
+        let (mut e_elm, mut e_hyb) = (0.0, 0.0);
+        for b in &test {
+            for i in 0..b.len() {
+                let y = b.output(i);
+                e_elm += max_diff(&hybrid.elm().predict(b.input(i)), y);
+                e_hyb += max_diff(&hybrid.predict(b.input(i)), y);
+            }
+        }
+        assert!(e_hyb < 0.5 * e_elm, "hybrid {e_hyb}, its ELM alone {e_elm}");
+    }
+
+    #[test]
+    fn serde_round_trip_keeps_the_model() {
+        let mut hybrid = learner(30)
+            .init(&X1, &Y1, &mut BabbleRng::seed_from_u64(1))
+            .unwrap();
+        let data = batches(6, 20);
+        for b in &data[..10] {
+            hybrid.learn(b);
+        }
+        let mut back: Hybrid =
+            serde_json::from_str(&serde_json::to_string(&hybrid).unwrap()).unwrap();
+        back.check().unwrap();
+        assert_eq!(back.predict(&[0.2, 0.1]), hybrid.predict(&[0.2, 0.1]));
+        // Learning on goes on identically: the skipped work buffer carries no state.
+        for b in &data[10..] {
+            hybrid.learn(b);
+            back.learn(b);
+        }
+        assert_eq!(
+            serde_json::to_string(&back).unwrap(),
+            serde_json::to_string(&hybrid).unwrap()
+        );
+    }
+
+    #[test]
+    fn rejects_bad_settings_and_states() {
+        for (p, name) in [
+            (
+                HybridParams {
+                    radius: 0.0,
+                    ..HybridParams::default()
+                },
+                "hybrid.radius",
+            ),
+            (
+                HybridParams {
+                    radius: f64::NAN,
+                    ..HybridParams::default()
+                },
+                "hybrid.radius",
+            ),
+            (
+                HybridParams {
+                    learning_rate: 1.5,
+                    ..HybridParams::default()
+                },
+                "hybrid.learning_rate",
+            ),
+            (
+                HybridParams {
+                    learning_rate: 0.0,
+                    ..HybridParams::default()
+                },
+                "hybrid.learning_rate",
+            ),
+        ] {
+            let err = p.check().unwrap_err().to_string();
+            assert!(err.contains(name), "{err}");
+        }
+        let hybrid = learner(10)
+            .init(&X1, &Y1, &mut BabbleRng::seed_from_u64(1))
+            .unwrap();
+        let mut json: serde_json::Value = serde_json::to_value(&hybrid).unwrap();
+        json["params"]["radius"] = 0.5.into();
+        let edited: Hybrid = serde_json::from_value(json).unwrap();
+        assert!(edited.check().is_err(), "residual settings that differ");
+        assert!(serde_json::from_str::<HybridParams>(r#"{"d": 0.1}"#).is_err());
+    }
+
+    #[test]
+    fn skill_babbling_learns_the_ten_joint_arm() {
+        let arm = PlanarArm::paper(10).unwrap();
+        let set = paper_test_sets(&arm).unwrap().swap_remove(0);
+        let mut b = SkillBabbler::builder(
+            BabblingParams::new(10, 0.075).check().unwrap(),
+            learner(250),
+            Prototypes::new(2, 0.1).unwrap(),
+            GaussianNoise::isotropic(0.2).unwrap(),
+        )
+        .seed(1)
+        .start_on(&arm, arm.home_posture())
+        .unwrap();
+        let median = |b: &SkillBabbler<Hybrid, Prototypes>| {
+            error_stats(&reaching_errors(&arm, b.model(), &set.targets))
+                .unwrap()
+                .median
+        };
+        let start = median(&b);
+        for _ in 0..100 {
+            b.step(&arm).unwrap();
+        }
+        let end = median(&b);
+        assert!(b.model().centres() > 10, "{} centres", b.model().centres());
+        assert!(
+            end < 0.2 * start,
+            "median error {start} m at episode 0, {end} m at 100"
+        );
+    }
+}
