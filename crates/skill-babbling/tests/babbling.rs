@@ -6,7 +6,9 @@ use skill_babbling::core::{
     Prototypes, Rollout, SkillBabbler, StopRule, WorkspaceModel,
 };
 use skill_babbling::evaluation::Evaluator;
-use skill_babbling::learners::{Elm, ElmParams};
+use skill_babbling::learners::{
+    AnyLearner, Elm, ElmParams, HybridParams, LearnerKind, LlmParams,
+};
 use skill_babbling::tasks::planar_arm::{PlanarArm, paper_sigma_act, paper_test_sets};
 use std::sync::Arc;
 
@@ -17,13 +19,39 @@ fn arm(dof: usize) -> PlanarArm {
 }
 
 fn arm_babbler(dof: usize, seed: u64, parallel: bool) -> ArmBabbler {
+    babbler_with(dof, seed, parallel, ElmParams::default().check().unwrap())
+}
+
+/// The babbler of the paper's `dof`-joint arm with any of the library's learners.
+fn any_babbler(
+    dof: usize,
+    seed: u64,
+    parallel: bool,
+    kind: LearnerKind,
+) -> SkillBabbler<skill_babbling::learners::AnyModel, Prototypes> {
+    let learner = AnyLearner::new(
+        kind,
+        &ElmParams::default(),
+        &LlmParams::default(),
+        &HybridParams::default(),
+    )
+    .unwrap();
+    babbler_with(dof, seed, parallel, learner)
+}
+
+fn babbler_with<L: skill_babbling::core::Learner>(
+    dof: usize,
+    seed: u64,
+    parallel: bool,
+    learner: L,
+) -> SkillBabbler<L::Model, Prototypes> {
     let arm = arm(dof);
     SkillBabbler::builder(
         BabblingParams::new(10, 0.075)
             .parallel(parallel)
             .check()
             .unwrap(),
-        ElmParams::default().check().unwrap(),
+        learner,
         Prototypes::new(2, 0.1).unwrap(),
         GaussianNoise::isotropic(paper_sigma_act(dof)).unwrap(),
     )
@@ -50,13 +78,13 @@ fn record(r: &EpisodeReport) -> String {
     )
 }
 
-fn records(threads: usize, parallel: bool, seed: u64) -> Vec<String> {
+fn records(threads: usize, parallel: bool, seed: u64, kind: LearnerKind) -> Vec<String> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .unwrap();
     pool.install(|| {
-        let mut b = arm_babbler(10, seed, parallel);
+        let mut b = any_babbler(10, seed, parallel, kind);
         let plant = arm(10);
         (0..40).map(|_| record(&b.step(&plant).unwrap())).collect()
     })
@@ -64,14 +92,20 @@ fn records(threads: usize, parallel: bool, seed: u64) -> Vec<String> {
 
 #[test]
 fn same_seed_same_records_on_one_and_two_threads() {
-    let one = records(1, true, 5);
-    assert_eq!(one, records(2, true, 5), "2 threads differ from 1");
-    assert_eq!(
-        one,
-        records(1, false, 5),
-        "sequential rollouts differ from parallel"
-    );
-    assert_ne!(one, records(1, true, 6), "another seed gives the same run");
+    for kind in LearnerKind::ALL {
+        let one = records(1, true, 5, kind);
+        assert_eq!(one, records(2, true, 5, kind), "{kind}: 2 threads differ from 1");
+        assert_eq!(
+            one,
+            records(1, false, 5, kind),
+            "{kind}: sequential rollouts differ from parallel"
+        );
+        assert_ne!(
+            one,
+            records(1, true, 6, kind),
+            "{kind}: another seed gives the same run"
+        );
+    }
 }
 
 #[test]
@@ -132,25 +166,29 @@ fn evaluation_does_not_change_the_run() {
     assert_eq!(plain.state().rng, observed.state().rng);
 }
 
+/// For every learner: a babbler restored from a saved state goes on exactly as one never
+/// stopped.
 #[test]
 fn resumed_run_equals_uninterrupted_run() {
     let plant = arm(10);
-    let mut whole = arm_babbler(10, 9, false);
-    let whole: Vec<String> = (0..30)
-        .map(|_| record(&whole.step(&plant).unwrap()))
-        .collect();
-    let mut first = arm_babbler(10, 9, false);
-    let mut parts: Vec<String> = (0..12)
-        .map(|_| record(&first.step(&plant).unwrap()))
-        .collect();
-    let saved = serde_json::to_string(&first.state()).unwrap();
-    drop(first);
-    let mut second = arm_babbler(10, 9, false);
-    second
-        .restore(serde_json::from_str(&saved).unwrap())
-        .unwrap();
-    parts.extend((12..30).map(|_| record(&second.step(&plant).unwrap())));
-    assert_eq!(whole, parts);
+    for kind in LearnerKind::ALL {
+        let mut whole = any_babbler(10, 9, false, kind);
+        let whole: Vec<String> = (0..30)
+            .map(|_| record(&whole.step(&plant).unwrap()))
+            .collect();
+        let mut first = any_babbler(10, 9, false, kind);
+        let mut parts: Vec<String> = (0..12)
+            .map(|_| record(&first.step(&plant).unwrap()))
+            .collect();
+        let saved = serde_json::to_string(&first.state()).unwrap();
+        drop(first);
+        let mut second = any_babbler(10, 9, false, kind);
+        second
+            .restore(serde_json::from_str(&saved).unwrap())
+            .unwrap();
+        parts.extend((12..30).map(|_| record(&second.step(&plant).unwrap())));
+        assert_eq!(whole, parts, "{kind}");
+    }
 }
 
 #[test]

@@ -102,7 +102,16 @@ fn tmp(name: &str) -> std::path::PathBuf {
 
 /// A small planar-arm run: 3 joints, checkpoints every 50 episodes.
 fn small(episodes: u64) -> skill_babbling::core::Valid<Config> {
+    small_with(episodes, skill_babbling::learners::LearnerKind::Elm)
+}
+
+/// [`small`] with the learner `learner`.
+fn small_with(
+    episodes: u64,
+    learner: skill_babbling::learners::LearnerKind,
+) -> skill_babbling::core::Valid<Config> {
     let mut c = Config::preset(ExperimentKind::PlanarArm);
+    c.learner = learner;
     c.dof = Some(3);
     c.episodes = episodes;
     c.checkpoint_every = 50;
@@ -135,23 +144,32 @@ fn opts(out: &std::path::Path, resume: bool) -> RunOptions {
 /// while writing), are dropped on resume, which then equals a run never stopped.
 #[test]
 fn resume_drops_a_torn_log_tail() {
-    let (a, b) = (tmp("torn-a"), tmp("torn-b"));
-    run(small(100), &opts(&a, false)).unwrap();
-    // As if killed at episode 130 of a longer run whose last checkpoint was at 100: more lines,
-    // the last one torn.
-    let mut log = std::fs::read_to_string(a.join("episodes.jsonl")).unwrap();
-    log.push_str("{\"episode\":101,\"seed_index\":3,\"prototy");
-    std::fs::write(a.join("episodes.jsonl"), log).unwrap();
-    run(small(160), &opts(&a, true)).unwrap();
-    run(small(160), &opts(&b, false)).unwrap();
-    assert_eq!(log_without_timing(&a), log_without_timing(&b));
-    let sa: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(a.join("summary.json")).unwrap()).unwrap();
-    let sb: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(b.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(sa["final_evaluation"], sb["final_evaluation"]);
-    let _ = std::fs::remove_dir_all(&a);
-    let _ = std::fs::remove_dir_all(&b);
+    for learner in skill_babbling::learners::LearnerKind::ALL {
+        let (a, b) = (tmp(&format!("torn-a-{learner}")), tmp(&format!("torn-b-{learner}")));
+        run(small_with(100, learner), &opts(&a, false)).unwrap();
+        // As if killed at episode 130 of a longer run whose last checkpoint was at 100: more
+        // lines, the last one torn.
+        let mut log = std::fs::read_to_string(a.join("episodes.jsonl")).unwrap();
+        log.push_str("{\"episode\":101,\"seed_index\":3,\"prototy");
+        std::fs::write(a.join("episodes.jsonl"), log).unwrap();
+        run(small_with(160, learner), &opts(&a, true)).unwrap();
+        run(small_with(160, learner), &opts(&b, false)).unwrap();
+        assert_eq!(log_without_timing(&a), log_without_timing(&b), "{learner}");
+        let summary = |d: &std::path::Path| -> serde_json::Value {
+            serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap())
+                .unwrap()
+        };
+        assert_eq!(
+            summary(&a)["final_evaluation"],
+            summary(&b)["final_evaluation"],
+            "{learner}"
+        );
+        // The saved skill loads and answers with the learned model.
+        let skill = Skill::load(&a).unwrap();
+        assert!(skill.query(&[0.3, 0.2]).is_ok(), "{learner}");
+        let _ = std::fs::remove_dir_all(&a);
+        let _ = std::fs::remove_dir_all(&b);
+    }
 }
 
 /// A resume refuses changed settings (naming the setting), a budget below the episodes done,

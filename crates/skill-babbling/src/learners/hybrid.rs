@@ -23,7 +23,7 @@
 
 use crate::core::{BabbleRng, Check, InverseModel, Learner, Samples, Valid};
 use crate::error::{Error, Result, check};
-use crate::learners::{Elm, ElmParams, Llm, LlmParams};
+use crate::learners::{Elm, ElmParams, Llm, LlmParams, RlsRule};
 use serde::{Deserialize, Serialize};
 
 /// Settings of the hybrid's residual model (`[hybrid]`); its ELM has the ELM's settings.
@@ -35,6 +35,21 @@ pub struct HybridParams {
     pub radius: f64,
     /// η, learning rate of the residual's gradient step (in (0, 1]; default 0.25, the LLM's).
     pub learning_rate: f64,
+    /// How the residual's sample weights are gated.
+    pub gate: ResidualGate,
+}
+
+/// How much of a sample the residual model learns.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ResidualGate {
+    /// The weight `w` times the share of the sample's error that the ELM's update left,
+    /// `λ / (λ + w q)` with `q = hᵀ P h` (weighted rule; `1 − w q / (λ + q)`, at least 0, for
+    /// the paper-literal one).
+    #[default]
+    ElmShare,
+    /// The weight `w` itself.
+    None,
 }
 
 impl Default for HybridParams {
@@ -43,6 +58,7 @@ impl Default for HybridParams {
         HybridParams {
             radius: llm.radius,
             learning_rate: llm.learning_rate,
+            gate: ResidualGate::default(),
         }
     }
 }
@@ -165,11 +181,24 @@ impl InverseModel for Hybrid {
         }
         self.targets.clear();
         let mut r = vec![0.0; n];
+        let lambda = self.elm.params().forgetting;
+        let rule = self.elm.params().rule;
         for i in 0..samples.len() {
             let (x, y) = (samples.input(i), samples.output(i));
             self.elm.predict_into(x, &mut r);
             r.iter_mut().zip(y).for_each(|(ri, yi)| *ri = yi - *ri);
-            self.targets.push(x, &r, samples.weight(i));
+            let w = samples.weight(i);
+            let q = self.elm.leverages()[i];
+            let share = match (self.params.gate, rule) {
+                (ResidualGate::None, _) => 1.0,
+                (ResidualGate::ElmShare, RlsRule::Weighted) => lambda / (lambda + w * q),
+                (ResidualGate::ElmShare, RlsRule::PaperLiteral) => {
+                    (1.0 - w * q / (lambda + q)).max(0.0)
+                }
+            };
+            if w * share > 0.0 {
+                self.targets.push(x, &r, w * share);
+            }
         }
         self.residual.learn(&self.targets);
     }

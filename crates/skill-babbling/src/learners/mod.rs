@@ -5,7 +5,7 @@ pub mod hybrid;
 pub mod llm;
 
 pub use elm::{Elm, ElmParams, InputScaling, RlsRule, RlsUpdate};
-pub use hybrid::{Hybrid, HybridLearner, HybridParams};
+pub use hybrid::{Hybrid, HybridLearner, HybridParams, ResidualGate};
 pub use llm::{Llm, LlmParams};
 pub mod any;
 

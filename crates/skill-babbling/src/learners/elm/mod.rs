@@ -171,6 +171,8 @@ struct Scratch {
     u: Vec<f64>,
     /// N: one sample's residual (sequential rule).
     resid: Vec<f64>,
+    /// R: `hᵀ P h` of each sample of the latest update, with `P` as that sample met it.
+    leverage: Vec<f64>,
 }
 
 impl Learner for Valid<ElmParams> {
@@ -284,6 +286,14 @@ impl Elm {
             out.iter_mut().zip(col).for_each(|(o, w)| *o += w * xi);
         }
         sigmoid_in_place(out);
+    }
+
+    /// `q_k = h_kᵀ P_k h_k` of each sample of the latest [`InverseModel::learn`] call, in order,
+    /// with `P_k` as sample k met it (empty before the first call, also after a resume): the
+    /// weighted rule removes the share `w q / (λ + w q)` of a sample's error, so
+    /// `λ / (λ + w q)` is the share it leaves to a residual model.
+    pub fn leverages(&self) -> &[f64] {
+        &self.scratch.leverage
     }
 
     /// Whether `P` is exactly (bitwise) symmetric, for tests.

@@ -17,7 +17,14 @@ impl Elm {
         let lambda = self.params.forgetting;
         // Taken out of its box (which keeps its allocation) so that `self` stays borrowable.
         let mut scratch = std::mem::take(&mut *self.scratch);
-        let Scratch { hv, u, resid, .. } = &mut scratch;
+        let Scratch {
+            hv,
+            u,
+            resid,
+            leverage,
+            ..
+        } = &mut scratch;
+        leverage.clear();
         hv.resize(h, 0.0);
         u.resize(h, 0.0);
         resid.resize(n, 0.0);
@@ -30,6 +37,7 @@ impl Elm {
             }
             let c = self.p_scale;
             let q = c * dot(hv, u);
+            leverage.push(q);
             let (beta, omega) = match self.params.rule {
                 RlsRule::Weighted => (w / (lambda + w * q), 1.0),
                 RlsRule::PaperLiteral => (1.0 / (lambda + q), w),
@@ -80,8 +88,10 @@ impl Elm {
             step,
             dots,
             gains,
+            leverage,
             ..
         } = &mut scratch;
+        leverage.clear();
         // Every buffer is overwritten before it is read, so stale values do not matter.
         hm.resize(h * r, 0.0);
         v.resize(h * r, 0.0);
@@ -131,6 +141,7 @@ impl Elm {
             // For k = 0 the scale is λ^0 = 1, which changes no bit.
             scale_sub_columns(vk, inv_lam, done, &gains[..k]);
             let q = dot(hk, vk);
+            leverage.push(q);
             let w = samples.weight(k);
             (beta[k], step[k]) = match self.params.rule {
                 RlsRule::Weighted => (w / (lambda + w * q), w / (lambda + w * q)),
