@@ -156,7 +156,7 @@ enum Command {
         #[arg(long, value_delimiter = ',', default_value = "10,20,30,40,50")]
         dof: Vec<usize>,
         /// Learners.
-        #[arg(long, value_delimiter = ',', default_value = "elm,llm")]
+        #[arg(long, value_delimiter = ',', default_value = "elm,llm,hybrid")]
         learner: Vec<Learner>,
         /// Trials per point.
         #[arg(long, default_value_t = 10)]

@@ -127,6 +127,42 @@ fn short_run_writes_results_and_answers_queries() {
     std::fs::remove_dir_all(&out).unwrap();
 }
 
+/// The hybrid learner through the tool: a run, its skill file answering a query, and a resume
+/// to a larger budget that equals a run never stopped.
+#[test]
+fn hybrid_runs_queries_and_resumes_exactly() {
+    let (a, b) = (tmp("hybrid-a"), tmp("hybrid-b"));
+    let (sa, sb) = (a.to_str().unwrap(), b.to_str().unwrap());
+    let go = |out: &str, episodes: &str, resume: bool| {
+        let mut args = vec![
+            "run", "planar-arm", "--dof", "4", "--learner", "hybrid", "--episodes", episodes,
+            "--out", out,
+        ];
+        if resume {
+            args.push("--resume");
+        }
+        let o = run(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+    };
+    go(sa, "40", false);
+    let settings = std::fs::read_to_string(a.join("settings.toml")).unwrap();
+    assert!(
+        settings.contains("learner = \"hybrid\"") && settings.contains("[hybrid]"),
+        "{settings}"
+    );
+    let skill = std::fs::read_to_string(a.join("skill.json")).unwrap();
+    assert!(skill.contains("\"hybrid\""), "the skill file names no hybrid model");
+    let q = run(&["query", sa, "--target", "0.4,0.3", "--json"]);
+    assert!(q.status.success(), "{}", stderr(&q));
+    let answer: serde_json::Value = serde_json::from_str(&stdout(&q)).unwrap();
+    assert_eq!(answer["action"].as_array().unwrap().len(), 4);
+    go(sa, "70", true);
+    go(sb, "70", false);
+    assert_eq!(episodes_without_timing(&a), episodes_without_timing(&b));
+    std::fs::remove_dir_all(&a).unwrap();
+    std::fs::remove_dir_all(&b).unwrap();
+}
+
 /// Ctrl-C stops a run after its episode with exit code 130 and a checkpoint; resuming it to a
 /// larger budget gives the same episodes as a run that was never stopped.
 #[test]
@@ -478,6 +514,9 @@ fn bad_settings_are_rejected_before_anything_runs() {
         ("[elm]\nepsilon = 1e-300", &["elm.epsilon", "[1e-10, 1e10]"]),
         ("[elm]\nhidden = 1000000000", &["elm.hidden", "20000"]),
         ("[llm]\nradius = 1e-300", &["llm.radius"]),
+        ("[hybrid]\nradius = 0.0", &["hybrid.radius"]),
+        ("[hybrid]\ncutoff = 100.0", &["hybrid.cutoff", "[1, 40]"]),
+        ("[hybrid]\ngate = \"sometimes\"", &["gate", "elm-share"]),
         ("rollouts = 9223372036854775807", &["rollouts", "100000"]),
         ("[elm]\nepsilon = -1.0", &["elm.epsilon"]),
         ("gama = 0.1", &["unknown field", "gama"]),
@@ -685,14 +724,14 @@ fn trials_scaling_and_plots_from_saved_results() {
         "--episodes",
         "30",
         "--learner",
-        "elm,llm",
+        "elm,llm,hybrid",
         "--jobs",
         "2",
         "--out",
         trials.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    for l in ["elm", "llm"] {
+    for l in ["elm", "llm", "hybrid"] {
         for f in [
             "aggregate.json",
             "aggregate.csv",
@@ -730,7 +769,7 @@ fn trials_scaling_and_plots_from_saved_results() {
         "--episodes",
         "60",
         "--learner",
-        "elm",
+        "elm,hybrid",
         "--out",
         scaling.to_str().unwrap(),
     ]);
@@ -739,6 +778,7 @@ fn trials_scaling_and_plots_from_saved_results() {
         serde_json::from_str(&std::fs::read_to_string(scaling.join("scaling.json")).unwrap())
             .unwrap();
     assert_eq!(study["learners"][0]["dofs"].as_array().unwrap().len(), 2);
+    assert_eq!(study["learners"][1]["learner"], "hybrid");
 
     let height = dir.join("height");
     assert!(
@@ -778,9 +818,11 @@ fn trials_scaling_and_plots_from_saved_results() {
     }
     let svg = std::fs::read_to_string(figs.join("fig5-6-error-coverage.svg")).unwrap();
     assert!(
-        svg.contains("ELM") && svg.contains("LLM") && svg.contains("episode"),
+        svg.contains("ELM") && svg.contains("LLM") && svg.contains("HYBRID") && svg.contains("episode"),
         "legend or axis missing"
     );
+    let svg = std::fs::read_to_string(figs.join("fig7-scaling.svg")).unwrap();
+    assert!(svg.contains("HYBRID"), "the hybrid's series missing from Fig. 7");
     assert_rejected(&run(&["plot", s]), &["nothing to plot"]);
     std::fs::remove_dir_all(&dir).unwrap();
 }

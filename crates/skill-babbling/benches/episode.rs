@@ -6,7 +6,9 @@ use skill_babbling::core::{
     BabbleRng, BabblingParams, Check, GaussianNoise, InverseModel, Prototypes, Samples,
     SkillBabbler,
 };
-use skill_babbling::learners::{Elm, ElmParams, RlsRule, RlsUpdate};
+use skill_babbling::learners::{
+    Elm, ElmParams, HybridLearner, HybridParams, RlsRule, RlsUpdate,
+};
 use skill_babbling::tasks::planar_arm::{PlanarArm, paper_sigma_act};
 
 fn main() {
@@ -17,12 +19,27 @@ fn main() {
 /// workspace model and the learner are in a typical state.
 #[divan::bench(args = [10, 50], sample_count = 200, sample_size = 20)]
 fn episode(bencher: divan::Bencher, dof: usize) {
+    episode_with(bencher, dof, ElmParams::default().check().unwrap());
+}
+
+/// [`episode`] with the hybrid learner (the ELM above plus its residual LLM, d = γ = 0.1),
+/// for the ratio of the two in the same run.
+#[divan::bench(args = [10, 50], sample_count = 200, sample_size = 20)]
+fn episode_hybrid(bencher: divan::Bencher, dof: usize) {
+    let learner = HybridLearner {
+        elm: ElmParams::default().check().unwrap(),
+        residual: HybridParams::default().check().unwrap(),
+    };
+    episode_with(bencher, dof, learner);
+}
+
+fn episode_with<L: skill_babbling::core::Learner>(bencher: divan::Bencher, dof: usize, learner: L) {
     let arm = PlanarArm::paper(dof).unwrap();
     let y_ini = arm.home_posture();
     let sigma_act = paper_sigma_act(dof);
     let mut babbler = SkillBabbler::builder(
         BabblingParams::new(10, 0.075).check().unwrap(),
-        ElmParams::default().check().unwrap(),
+        learner,
         Prototypes::new(2, 0.1).unwrap(),
         GaussianNoise::isotropic(sigma_act).unwrap(),
     )

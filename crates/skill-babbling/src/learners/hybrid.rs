@@ -37,6 +37,9 @@ pub struct HybridParams {
     pub learning_rate: f64,
     /// How the residual's sample weights are gated.
     pub gate: ResidualGate,
+    /// The residual blends only the centres whose `|x̂_l|² − min_k |x̂_k|²` is at most this
+    /// (in [1, 40]; 40 is the LLM's own cutoff).
+    pub cutoff: f64,
 }
 
 /// How much of a sample the residual model learns.
@@ -59,6 +62,7 @@ impl Default for HybridParams {
             radius: llm.radius,
             learning_rate: llm.learning_rate,
             gate: ResidualGate::default(),
+            cutoff: 4.0,
         }
     }
 }
@@ -78,6 +82,7 @@ impl Check for HybridParams {
         // The LLM's ranges, named as the hybrid's settings.
         check::in_range("hybrid.radius", self.radius, 1e-6, 1e6)?;
         check::in_range("hybrid.learning_rate", self.learning_rate, 1e-9, 1.0)?;
+        check::in_range("hybrid.cutoff", self.cutoff, 1.0, crate::learners::llm::NEGLIGIBLE)?;
         Ok(())
     }
 }
@@ -98,10 +103,11 @@ impl Learner for HybridLearner {
     /// Draws the ELM's hidden layer from `rng`, as the ELM does; the residual draws nothing.
     fn init(&self, x_ini: &[f64], y_ini: &[f64], rng: &mut BabbleRng) -> Result<Hybrid> {
         let elm = Elm::new(self.elm.clone(), x_ini, y_ini, rng)?;
-        let residual = Llm::new(
+        let residual = Llm::with_cutoff(
             self.residual.residual().check()?,
             x_ini,
             &vec![0.0; y_ini.len()],
+            self.residual.cutoff,
         )?;
         Ok(Hybrid {
             params: self.residual.clone().into_inner(),
@@ -185,7 +191,7 @@ impl InverseModel for Hybrid {
         let rule = self.elm.params().rule;
         for i in 0..samples.len() {
             let (x, y) = (samples.input(i), samples.output(i));
-            self.elm.predict_into(x, &mut r);
+            self.elm.predict_learned_into(samples, i, &mut r);
             r.iter_mut().zip(y).for_each(|(ri, yi)| *ri = yi - *ri);
             let w = samples.weight(i);
             let q = self.elm.leverages()[i];
@@ -221,7 +227,7 @@ impl InverseModel for Hybrid {
                 l.output_dim()
             )));
         }
-        if l.params() != &self.params.residual() {
+        if l.params() != &self.params.residual() || l.cutoff() != self.params.cutoff {
             return Err(Error::IncompatibleState(
                 "hybrid residual's settings differ from the hybrid's".into(),
             ));

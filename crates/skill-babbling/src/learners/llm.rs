@@ -94,6 +94,19 @@ pub struct Llm {
     slopes: Vec<f64>,
     /// L × N: row l is the offset `b_l`.
     offsets: Vec<f64>,
+    /// Beyond this `|x̂_l|² − min_k |x̂_k|²` a centre's responsibility is taken as 0:
+    /// [`NEGLIGIBLE`] for the LLM itself (and in every file that lacks it), smaller for the
+    /// hybrid's residual ([`Llm::with_cutoff`]).
+    #[serde(default = "negligible", skip_serializing_if = "is_negligible")]
+    cutoff: f64,
+}
+
+fn negligible() -> f64 {
+    NEGLIGIBLE
+}
+
+fn is_negligible(c: &f64) -> bool {
+    *c == NEGLIGIBLE
 }
 
 impl Llm {
@@ -113,7 +126,29 @@ impl Llm {
             centres: x1.to_vec(),
             slopes: vec![0.0; n * m],
             offsets: y1.to_vec(),
+            cutoff: NEGLIGIBLE,
         })
+    }
+
+    /// [`Llm::new`] with responsibilities cut off where `|x̂_l|² − min_k |x̂_k|²` exceeds
+    /// `cutoff` (in [1, [`NEGLIGIBLE`]]; the LLM's own is [`NEGLIGIBLE`]): a smaller cutoff
+    /// blends fewer centres, so that predictions and steps cost less.
+    pub fn with_cutoff(
+        params: Valid<LlmParams>,
+        x1: &[f64],
+        y1: &[f64],
+        cutoff: f64,
+    ) -> Result<Self> {
+        check::in_range("LLM responsibility cutoff", cutoff, 1.0, NEGLIGIBLE)?;
+        Ok(Llm {
+            cutoff,
+            ..Llm::new(params, x1, y1)?
+        })
+    }
+
+    /// The responsibility cutoff (see [`Llm::with_cutoff`]).
+    pub fn cutoff(&self) -> f64 {
+        self.cutoff
     }
 
     /// The settings this model was made with.
@@ -202,7 +237,13 @@ impl Llm {
         }
         self.insert_if_far(x);
         let (m, n, l_count) = (self.input_dim, self.output_dim, self.centres());
-        let Scratch { xh, q, psi, e } = scratch;
+        let Scratch {
+            xh,
+            q,
+            active,
+            psi,
+            e,
+        } = scratch;
         xh.resize(l_count * m, 0.0);
         q.clear();
         for l in 0..l_count {
@@ -210,27 +251,42 @@ impl Llm {
             q.push(ql);
         }
         let q_min = q.iter().copied().fold(f64::INFINITY, f64::min);
+        // Only the centres within the cutoff have a responsibility; the sums below skip the
+        // others, whose terms are exact zeros, so the result has the same bits as sums over
+        // all centres, in fewer passes over them.
+        active.clear();
         psi.clear();
-        psi.extend(q.iter().map(|&ql| relative_responsibility(q_min, ql)));
+        for (l, &ql) in q.iter().enumerate() {
+            let r = relative_responsibility(q_min, ql, self.cutoff);
+            if r > 0.0 {
+                active.push(l);
+                psi.push(r);
+            }
+        }
         let norm: f64 = psi.iter().sum();
         psi.iter_mut().for_each(|p| *p /= norm);
 
         // e = y_n − y(x_n), with the responsibilities just computed.
         e.clear();
         e.resize(n, 0.0);
-        for l in (0..l_count).filter(|&l| psi[l] > 0.0) {
-            self.add_local(l, &xh[l * m..(l + 1) * m], psi[l], e);
+        for (&l, &p) in active.iter().zip(psi.iter()) {
+            if p > 0.0 {
+                self.add_local(l, &xh[l * m..(l + 1) * m], p, e);
+            }
         }
         e.iter_mut().zip(y).for_each(|(ej, yj)| *ej = yj - *ej);
 
-        let s: f64 = psi
+        let s: f64 = active
             .iter()
-            .zip(q.iter())
-            .map(|(p, ql)| p * p * (1.0 + ql))
+            .zip(psi.iter())
+            .map(|(&l, p)| p * p * (1.0 + q[l]))
             .sum();
         let alpha = (self.params.learning_rate * w).min(1.0 / s);
-        for l in (0..l_count).filter(|&l| psi[l] > 0.0) {
-            let f = alpha * psi[l];
+        for (&l, &p) in active.iter().zip(psi.iter()) {
+            if p <= 0.0 {
+                continue;
+            }
+            let f = alpha * p;
             let xl = &xh[l * m..(l + 1) * m];
             let wl = &mut self.slopes[l * n * m..(l + 1) * n * m];
             let bl = &mut self.offsets[l * n..(l + 1) * n];
@@ -246,18 +302,18 @@ impl Llm {
     }
 }
 
-/// Beyond this `|x̂_l|² − min_k |x̂_k|²` a centre's responsibility is taken as 0.
+/// Beyond this `|x̂_l|² − min_k |x̂_k|²` the LLM takes a centre's responsibility as 0.
 ///
 /// `exp(−40) ≈ 4·10⁻¹⁸` relative to the nearest centre's factor 1 moves no output by as much as
 /// its rounding step (2⁻⁵³ relative) unless that far map's extrapolated output is some 25 times
 /// the prediction. Skipping these centres spares their `exp` and linear map: on the 10-joint
 /// planar arm after 3000 episodes 55 % of the 125 centres lie beyond √40·d of a test target,
 /// and a prediction took about 4 µs instead of 5.5 µs (measured on a loaded machine).
-const NEGLIGIBLE: f64 = 40.0;
+pub const NEGLIGIBLE: f64 = 40.0;
 
-/// `exp(−(q − q_min))`, or 0 where that is negligible ([`NEGLIGIBLE`]).
-fn relative_responsibility(q_min: f64, q: f64) -> f64 {
-    if q - q_min > NEGLIGIBLE {
+/// `exp(−(q − q_min))`, or 0 beyond `cutoff` (the LLM's: [`NEGLIGIBLE`]).
+fn relative_responsibility(q_min: f64, q: f64, cutoff: f64) -> f64 {
+    if q - q_min > cutoff {
         0.0
     } else {
         (q_min - q).exp()
@@ -271,7 +327,9 @@ struct Scratch {
     xh: Vec<f64>,
     /// `|x̂_l|²`.
     q: Vec<f64>,
-    /// Normalised responsibilities ψ_l.
+    /// The centres with a responsibility above 0, ascending.
+    active: Vec<usize>,
+    /// Their normalised responsibilities ψ_l, in the order of `active`.
     psi: Vec<f64>,
     /// Output-sized: the prediction, then the error.
     e: Vec<f64>,
@@ -291,6 +349,7 @@ impl InverseModel for Llm {
 
     fn check(&self) -> Result<()> {
         self.params.check_ref()?;
+        check::in_range("LLM responsibility cutoff", self.cutoff, 1.0, NEGLIGIBLE)?;
         let (m, n) = (self.input_dim, self.output_dim);
         let l = self.centres.len() / m.max(1);
         if m == 0
@@ -314,8 +373,9 @@ impl InverseModel for Llm {
         self.output_dim
     }
 
-    /// Two scans over the centres (nearest, then blend) instead of a buffer of distances, so that
-    /// prediction allocates nothing for inputs of up to 16 dimensions.
+    /// One scan over the centres for their distances (kept in a buffer per thread), then the
+    /// blend of those within the cutoff; prediction allocates nothing for inputs of up to 16
+    /// dimensions once a thread's buffer has grown.
     ///
     /// The output is finite for finite `x` as long as the scaled distances `|x − p_l|/d` stay
     /// representable when squared (below about 10^154); beyond, the linear extrapolation itself
@@ -329,23 +389,30 @@ impl InverseModel for Llm {
             heap = vec![0.0; self.input_dim];
             &mut heap
         };
-        // The same expression as in the blend below, so that the nearest centre's factor is
-        // exactly 1 and no other exceeds it (distances computed another way differ by rounding,
-        // which at |x̂|² ~ 10^200 is itself a huge exponent).
-        let q_min = (0..self.centres())
-            .map(|l| self.scaled_offset(l, x, xh))
-            .fold(f64::INFINITY, f64::min);
+        // One buffer of the |x̂_l|² per thread, so that the blend recomputes the offsets of only
+        // the centres within the cutoff (`&self` cannot reach the learner's own buffers).
+        thread_local! {
+            static SQ: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+        }
         y.iter_mut().for_each(|v| *v = 0.0);
         let mut norm = 0.0;
-        for l in 0..self.centres() {
-            let q = self.scaled_offset(l, x, xh);
-            // Relative to the nearest centre (whose factor is 1), so the sum is at least 1.
-            let r = relative_responsibility(q_min, q);
-            if r > 0.0 {
-                norm += r;
-                self.add_local(l, xh, r, y);
+        SQ.with_borrow_mut(|sq| {
+            sq.clear();
+            // The same expression as in the blend below, so that the nearest centre's factor
+            // is exactly 1 and no other exceeds it (distances computed another way differ by
+            // rounding, which at |x̂|² ~ 10^200 is itself a huge exponent).
+            sq.extend((0..self.centres()).map(|l| self.scaled_offset(l, x, xh)));
+            let q_min = sq.iter().copied().fold(f64::INFINITY, f64::min);
+            for (l, &q) in sq.iter().enumerate() {
+                // Relative to the nearest centre (whose factor is 1), so the sum is at least 1.
+                let r = relative_responsibility(q_min, q, self.cutoff);
+                if r > 0.0 {
+                    self.scaled_offset(l, x, xh);
+                    norm += r;
+                    self.add_local(l, xh, r, y);
+                }
             }
-        }
+        });
         y.iter_mut().for_each(|v| *v /= norm);
     }
 

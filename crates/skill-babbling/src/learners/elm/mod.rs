@@ -296,6 +296,20 @@ impl Elm {
         &self.scratch.leverage
     }
 
+    /// `g(x_k)` into `y` for the input `x_k = samples.input(k)` of the latest
+    /// [`InverseModel::learn`] call, which must have been given `samples`: the same bits as
+    /// [`InverseModel::predict_into`], but the batch update's hidden activations are reused
+    /// instead of computed again (a sigmoid layer per sample).
+    pub fn predict_learned_into(&self, samples: &Samples, k: usize, y: &mut [f64]) {
+        let h = self.params.hidden;
+        let hm = &self.scratch.hm;
+        if self.params.update == RlsUpdate::Batch && hm.len() == h * samples.len() {
+            multi_dot(&self.w_out, &hm[k * h..(k + 1) * h], y);
+        } else {
+            self.predict_into(samples.input(k), y);
+        }
+    }
+
     /// Whether `P` is exactly (bitwise) symmetric, for tests.
     pub fn is_symmetric(&self) -> bool {
         let h = self.params.hidden;
