@@ -135,8 +135,16 @@ fn hybrid_runs_queries_and_resumes_exactly() {
     let (sa, sb) = (a.to_str().unwrap(), b.to_str().unwrap());
     let go = |out: &str, episodes: &str, resume: bool| {
         let mut args = vec![
-            "run", "planar-arm", "--dof", "4", "--learner", "hybrid", "--episodes", episodes,
-            "--out", out,
+            "run",
+            "planar-arm",
+            "--dof",
+            "4",
+            "--learner",
+            "hybrid",
+            "--episodes",
+            episodes,
+            "--out",
+            out,
         ];
         if resume {
             args.push("--resume");
@@ -151,7 +159,10 @@ fn hybrid_runs_queries_and_resumes_exactly() {
         "{settings}"
     );
     let skill = std::fs::read_to_string(a.join("skill.json")).unwrap();
-    assert!(skill.contains("\"hybrid\""), "the skill file names no hybrid model");
+    assert!(
+        skill.contains("\"hybrid\""),
+        "the skill file names no hybrid model"
+    );
     let q = run(&["query", sa, "--target", "0.4,0.3", "--json"]);
     assert!(q.status.success(), "{}", stderr(&q));
     let answer: serde_json::Value = serde_json::from_str(&stdout(&q)).unwrap();
@@ -818,11 +829,17 @@ fn trials_scaling_and_plots_from_saved_results() {
     }
     let svg = std::fs::read_to_string(figs.join("fig5-6-error-coverage.svg")).unwrap();
     assert!(
-        svg.contains("ELM") && svg.contains("LLM") && svg.contains("HYBRID") && svg.contains("episode"),
+        svg.contains("ELM")
+            && svg.contains("LLM")
+            && svg.contains("HYBRID")
+            && svg.contains("episode"),
         "legend or axis missing"
     );
     let svg = std::fs::read_to_string(figs.join("fig7-scaling.svg")).unwrap();
-    assert!(svg.contains("HYBRID"), "the hybrid's series missing from Fig. 7");
+    assert!(
+        svg.contains("HYBRID"),
+        "the hybrid's series missing from Fig. 7"
+    );
     assert_rejected(&run(&["plot", s]), &["nothing to plot"]);
     std::fs::remove_dir_all(&dir).unwrap();
 }

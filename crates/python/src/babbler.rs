@@ -14,9 +14,7 @@ use skill_babbling::core::{
     Proposal, Prototypes, Rows, WorkspaceModel, predict_clipped,
 };
 use skill_babbling::experiments::{Config, Experiment, Skill};
-use skill_babbling::learners::{
-    AnyLearner, AnyModel, Babbler, ElmParams, HybridParams, LlmParams,
-};
+use skill_babbling::learners::{AnyLearner, AnyModel, Babbler, ElmParams, HybridParams, LlmParams};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 

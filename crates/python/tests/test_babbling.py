@@ -161,6 +161,27 @@ def test_llm_and_learner_objects():
     assert make_babbler(sb, learner="llm").learner == "llm"
 
 
+def test_hybrid_learner_by_name_and_object(tmp_path):
+    for learner in ("hybrid", sb.Hybrid(radius=0.2, elm=sb.Elm(hidden=50))):
+        b = make_babbler(sb, learner=learner)
+        b.run(arm, episodes=30, progress=False)
+        assert b.learner == "hybrid"
+        assert b.predict(np.zeros((3, 2))).shape == (3, 10)
+    # Its partial settings are completed from the defaults, its unknown ones refused.
+    with pytest.raises(ValueError, match="radius"):
+        make_babbler(sb, learner=sb.Hybrid(radius=-1.0))
+    # It pickles and continues exactly, and its saved skill answers as the babbler does.
+    a = make_babbler(sb, learner="hybrid")
+    a.run(arm, episodes=40, progress=False)
+    c = pickle.loads(pickle.dumps(a))
+    for x in (a, c):
+        x.run(arm, episodes=20, progress=False)
+    t = np.array([[0.4, 0.4], [0.2, 0.6]])
+    np.testing.assert_array_equal(a.predict(t), c.predict(t))
+    skill = sb.load(a.save(tmp_path / "hybrid"))
+    np.testing.assert_array_equal(skill.predict(t), a.predict(t))
+
+
 def test_dmp():
     t = np.linspace(0, 1, 50)
     demo = np.stack([t, np.sin(np.pi * t)], axis=1)

@@ -6,9 +6,7 @@ use skill_babbling::core::{
     BabbleRng, BabblingParams, Check, GaussianNoise, InverseModel, Prototypes, Samples,
     SkillBabbler,
 };
-use skill_babbling::learners::{
-    Elm, ElmParams, HybridLearner, HybridParams, RlsRule, RlsUpdate,
-};
+use skill_babbling::learners::{Elm, ElmParams, HybridLearner, HybridParams, RlsRule, RlsUpdate};
 use skill_babbling::tasks::planar_arm::{PlanarArm, paper_sigma_act};
 
 fn main() {

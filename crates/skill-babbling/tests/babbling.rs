@@ -6,9 +6,7 @@ use skill_babbling::core::{
     Prototypes, Rollout, SkillBabbler, StopRule, WorkspaceModel,
 };
 use skill_babbling::evaluation::Evaluator;
-use skill_babbling::learners::{
-    AnyLearner, Elm, ElmParams, HybridParams, LearnerKind, LlmParams,
-};
+use skill_babbling::learners::{AnyLearner, Elm, ElmParams, HybridParams, LearnerKind, LlmParams};
 use skill_babbling::tasks::planar_arm::{PlanarArm, paper_sigma_act, paper_test_sets};
 use std::sync::Arc;
 
@@ -94,7 +92,11 @@ fn records(threads: usize, parallel: bool, seed: u64, kind: LearnerKind) -> Vec<
 fn same_seed_same_records_on_one_and_two_threads() {
     for kind in LearnerKind::ALL {
         let one = records(1, true, 5, kind);
-        assert_eq!(one, records(2, true, 5, kind), "{kind}: 2 threads differ from 1");
+        assert_eq!(
+            one,
+            records(2, true, 5, kind),
+            "{kind}: 2 threads differ from 1"
+        );
         assert_eq!(
             one,
             records(1, false, 5, kind),

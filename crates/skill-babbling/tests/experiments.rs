@@ -145,7 +145,10 @@ fn opts(out: &std::path::Path, resume: bool) -> RunOptions {
 #[test]
 fn resume_drops_a_torn_log_tail() {
     for learner in skill_babbling::learners::LearnerKind::ALL {
-        let (a, b) = (tmp(&format!("torn-a-{learner}")), tmp(&format!("torn-b-{learner}")));
+        let (a, b) = (
+            tmp(&format!("torn-a-{learner}")),
+            tmp(&format!("torn-b-{learner}")),
+        );
         run(small_with(100, learner), &opts(&a, false)).unwrap();
         // As if killed at episode 130 of a longer run whose last checkpoint was at 100: more
         // lines, the last one torn.
@@ -156,8 +159,7 @@ fn resume_drops_a_torn_log_tail() {
         run(small_with(160, learner), &opts(&b, false)).unwrap();
         assert_eq!(log_without_timing(&a), log_without_timing(&b), "{learner}");
         let summary = |d: &std::path::Path| -> serde_json::Value {
-            serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap())
-                .unwrap()
+            serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap()
         };
         assert_eq!(
             summary(&a)["final_evaluation"],

@@ -508,6 +508,35 @@ mod tests {
         assert!(h.direction && !c.direction);
     }
 
+    /// The hybrid's residual radius follows γ unless set, as the LLM's does; its ELM is the
+    /// `[elm]` one (the via-point input range 2/V, bin picking's input scaling).
+    #[test]
+    fn hybrid_settings_follow_gamma_and_the_elm() {
+        let c = Config::from_toml(
+            ExperimentKind::BinPicking,
+            "learner = \"hybrid\"\n[hybrid]\nlearning_rate = 0.5\n",
+        )
+        .unwrap()
+        .resolve()
+        .unwrap();
+        assert_eq!((c.hybrid.radius, c.hybrid.learning_rate), (0.02, 0.5));
+        let AnyLearner::Hybrid(h) = c.learner().unwrap() else {
+            panic!("not a hybrid: {:?}", c.learner());
+        };
+        assert!(
+            h.elm.input_scaling.is_some(),
+            "bin picking's input scaling lost"
+        );
+        assert_eq!(h.residual.radius, 0.02);
+        let c = Config::from_toml(ExperimentKind::PlanarArm, "gamma = 0.2\n[hybrid]\n").unwrap();
+        assert_eq!(c.hybrid.radius, 0.2);
+        let c = Config::from_toml(ExperimentKind::PlanarArm, "[hybrid]\nradius = 0.3\n").unwrap();
+        assert_eq!((c.hybrid.radius, c.llm.radius), (0.3, 0.1));
+        assert_eq!(c.label(), "planar-arm-dof10-seed1");
+        let c = Config::from_toml(ExperimentKind::PlanarArm, "learner = \"hybrid\"\n").unwrap();
+        assert_eq!(c.label(), "planar-arm-dof10-hybrid-seed1");
+    }
+
     #[test]
     fn toml_overrides_keep_the_rest() {
         let c = Config::from_toml(

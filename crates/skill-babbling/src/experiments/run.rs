@@ -397,8 +397,9 @@ pub struct MemoryEstimate {
     /// state and the checkpoint's JSON text (about 20 bytes a number), and the read-out
     /// (3 · 8·H·N).
     pub at_start: u64,
-    /// What it may grow to: the LLM (and the hybrid's residual, `hybrid.radius`) adds a centre (8 + 8 + 20 bytes for each of its
-    /// M + N·M + N numbers, as above) for a sample farther than `llm.radius` d from every
+    /// What it may grow to: the LLM (and the hybrid's residual, with `hybrid.radius`) adds a
+    /// centre (8 + 8 + 20 bytes for each of its M + N·M + N numbers, as above) for a sample
+    /// farther than `llm.radius` d from every
     /// centre, so its centres are d apart: at most one per sample, and at most as many as
     /// balls of radius d/2 fit into the outcome region grown by d/2, where that region is
     /// known (a disk of the arm's reach, the height interval, the LWR's reach).
@@ -476,7 +477,9 @@ fn check_memory(config: &Config, monitor: Option<&Arc<dyn RunMonitor>>) -> Resul
         && let Some(m) = monitor
     {
         let (what, setting, radius) = match config.learner {
-            crate::learners::LearnerKind::Hybrid => ("hybrid", "hybrid.radius", config.hybrid.radius),
+            crate::learners::LearnerKind::Hybrid => {
+                ("hybrid", "hybrid.radius", config.hybrid.radius)
+            }
             _ => ("LLM", "llm.radius", config.llm.radius),
         };
         m.warning(&format!(
@@ -867,6 +870,13 @@ mod tests {
         big.elm.hidden = 20_000;
         // About 13.4 GiB: refused on a machine with less available.
         assert!(memory_estimate(&big).at_start > 13 << 30);
+        // The hybrid: the ELM's P from the start, plus its residual, which grows as an LLM.
+        let mut hybrid = c.clone();
+        hybrid.learner = crate::learners::LearnerKind::Hybrid;
+        hybrid.hybrid.radius = 0.1;
+        let e = memory_estimate(&hybrid);
+        assert_eq!(e.at_start, elm + 36 * (2 + 20 + 10));
+        assert_eq!(e.at_most, elm + (36.0 * 32.0 * 441.0) as u64);
         let mut llm = c;
         llm.learner = crate::learners::LearnerKind::Llm;
         llm.llm.radius = 0.1;

@@ -82,7 +82,12 @@ impl Check for HybridParams {
         // The LLM's ranges, named as the hybrid's settings.
         check::in_range("hybrid.radius", self.radius, 1e-6, 1e6)?;
         check::in_range("hybrid.learning_rate", self.learning_rate, 1e-9, 1.0)?;
-        check::in_range("hybrid.cutoff", self.cutoff, 1.0, crate::learners::llm::NEGLIGIBLE)?;
+        check::in_range(
+            "hybrid.cutoff",
+            self.cutoff,
+            1.0,
+            crate::learners::llm::NEGLIGIBLE,
+        )?;
         Ok(())
     }
 }
