@@ -71,11 +71,15 @@ struct CustomSkill {
 
 fn learner_arg(obj: Option<&Bound<'_, PyAny>>, gamma: f64) -> PyResult<AnyLearner> {
     let Some(obj) = obj else {
+        // The library's default learner, as in the experiments' presets (its radius d = γ).
         return AnyLearner::new(
-            skill_babbling::learners::LearnerKind::Elm,
+            skill_babbling::learners::LearnerKind::Hybrid,
             &ElmParams::default(),
             &LlmParams::default(),
-            &HybridParams::default(),
+            &HybridParams {
+                radius: gamma,
+                ..HybridParams::default()
+            },
         )
         .map_err(lib_err);
     };
@@ -207,8 +211,8 @@ pub(crate) fn write_skill(
 /// - ``sigma_task``: σ_tsk, spread of the targets around the seed, task-space units
 ///   (default 0.75 γ).
 /// - ``bounds``: ``(lower, upper)``, each shape (N,): every proposed action is clipped to it.
-/// - ``learner``: ``"elm"``, ``"llm"``, ``"hybrid"``, ``sb.Elm(...)``, ``sb.Llm(...)`` or
-///   ``sb.Hybrid(...)``.
+/// - ``learner``: ``"hybrid"`` (the default), ``"elm"``, ``"llm"``, ``sb.Elm(...)``,
+///   ``sb.Llm(...)`` or ``sb.Hybrid(...)``.
 /// - ``criteria``: extra weighting criteria: ``sb.Softmax``, ``sb.InRegion``, ``sb.Feasible``,
 ///   ``sb.Direction`` or callables ``(seed (M,), targets (R, M), actions (R, N), outcomes (R, M))
 ///   -> R weights``.

@@ -5,8 +5,9 @@ use skill_babbling::core::{Frequency, Observers, StopRule};
 use skill_babbling::experiments::config::{Config, ExperimentKind};
 use skill_babbling::experiments::{Experiment, RunOptions, Skill, run};
 
-/// The planar arm with seed 1 and the paper's settings ends with exactly the final evaluation
-/// that the code before the ask/tell core gave (`tests/data/planar_arm_seed1_f06660c.json`).
+/// The planar arm with seed 1 and the paper's settings (its ELM) ends with exactly the final
+/// evaluation that the code before the ask/tell core gave
+/// (`tests/data/planar_arm_seed1_f06660c.json`).
 #[test]
 fn planar_arm_seed1_matches_the_reference_run() {
     let text = std::fs::read_to_string(concat!(
@@ -17,7 +18,9 @@ fn planar_arm_seed1_matches_the_reference_run() {
     let reference: serde_json::Value = serde_json::from_str(&text).unwrap();
     let out = std::env::temp_dir().join(format!("sb-reference-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let config = Config::preset(ExperimentKind::PlanarArm).resolve().unwrap();
+    let mut config = Config::preset(ExperimentKind::PlanarArm);
+    config.learner = skill_babbling::learners::LearnerKind::Elm;
+    let config = config.resolve().unwrap();
     let summary = run(
         config,
         &RunOptions {

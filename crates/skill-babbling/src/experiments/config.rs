@@ -135,7 +135,7 @@ pub struct Config {
     /// The criteria and noise of the bin-picking task (bin-picking only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bin: Option<BinSettings>,
-    /// The learner.
+    /// The learner (default: the hybrid; the paper's are `elm` and `llm`).
     pub learner: LearnerKind,
     /// ELM settings.
     pub elm: ElmParams,
@@ -194,8 +194,10 @@ impl Config {
             start: None,
             via: None,
             bin: None,
-            // Sect. 4.2: the ELM is the paper's main learner; the LLM is compared with it.
-            learner: LearnerKind::Elm,
+            // Not the paper's: the hybrid (docs/design.md §2) bootstraps as fast as the paper's
+            // ELM and ends as precise as its LLM, on every experiment (README, issue 14).
+            // `learner = "elm"` is the paper's main learner, which the paper's figures use.
+            learner: LearnerKind::Hybrid,
             // Sect. 4.1 and Appendix: H = 250, ε = 0.001, λ = 1 − 1e−6, input weights in
             // [−2, 2], biases in [−1, 1].
             elm: ElmParams::default(),
