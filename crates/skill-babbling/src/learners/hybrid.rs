@@ -117,8 +117,8 @@ impl Learner for HybridLearner {
         Ok(Hybrid {
             params: self.residual.clone().into_inner(),
             elm,
-            residual,
-            targets: Samples::default(),
+            residual: Box::new(residual),
+            targets: Box::default(),
         })
     }
 }
@@ -128,11 +128,12 @@ impl Learner for HybridLearner {
 pub struct Hybrid {
     params: HybridParams,
     elm: Elm,
-    residual: Llm,
+    /// Boxed, as the buffer below, to keep the model (and the enum of models) small.
+    residual: Box<Llm>,
     /// The residual's samples of one episode: a work buffer, not state (a resumed model grows
     /// it again in its first episode).
     #[serde(skip)]
-    targets: Samples,
+    targets: Box<Samples>,
 }
 
 impl Hybrid {
@@ -188,7 +189,7 @@ impl InverseModel for Hybrid {
         self.elm.learn(samples);
         let (m, n) = (self.input_dim(), self.output_dim());
         if self.targets.input_dim() != m || self.targets.output_dim() != n {
-            self.targets = Samples::new(m, n);
+            *self.targets = Samples::new(m, n);
         }
         self.targets.clear();
         let mut r = vec![0.0; n];
@@ -268,7 +269,7 @@ mod tests {
             .map(|_| {
                 let mut s = Samples::new(2, 3);
                 for _ in 0..10 {
-                    let x = [rng.random_range(-0.5..0.5), rng.random_range(-0.5..0.5)];
+                    let x: [f64; 2] = [rng.random_range(-0.5..0.5), rng.random_range(-0.5..0.5)];
                     let y = [x[0] + x[1], (6.0 * x[0]).sin(), (5.0 * x[1]).cos() * x[0]];
                     s.push(&x, &y, rng.random_range(0.1..1.0));
                 }
