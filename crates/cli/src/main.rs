@@ -386,7 +386,7 @@ fn real_main() -> Result<Outcome> {
             if settings.learner.len() > 1 {
                 bail!(
                     "invalid option --learner: `run` takes one learner; compare several with \
-                     `skill-babbling trials {} --learner elm,llm`",
+                     `skill-babbling trials {} --learner elm,llm,hybrid`",
                     settings.kind().name()
                 );
             }

@@ -134,20 +134,12 @@ fn hybrid_runs_queries_and_resumes_exactly() {
     let (a, b) = (tmp("hybrid-a"), tmp("hybrid-b"));
     let (sa, sb) = (a.to_str().unwrap(), b.to_str().unwrap());
     let go = |out: &str, episodes: &str, resume: bool| {
-        let mut args = vec![
-            "run",
-            "planar-arm",
-            "--dof",
-            "4",
-            "--learner",
-            "hybrid",
-            "--episodes",
-            episodes,
-            "--out",
-            out,
-        ];
+        let mut args = vec!["run", "planar-arm", "--episodes", episodes, "--out", out];
+        // A resume continues with the run's own settings.
         if resume {
             args.push("--resume");
+        } else {
+            args.extend(["--dof", "4", "--learner", "hybrid"]);
         }
         let o = run(&args);
         assert!(o.status.success(), "{}", stderr(&o));

@@ -188,7 +188,16 @@ pub fn find_aggregates(dirs: &[PathBuf]) -> Result<Vec<(PathBuf, Aggregate)>> {
             .filter_map(|e| e.ok().map(|e| e.path()))
             .filter(|p| p.join("aggregate.json").exists())
             .collect();
-        subs.sort();
+        // Learners in the library's order (ELM, LLM, hybrid), so that each keeps its colour
+        // in every figure; other folders after them, by name.
+        let rank = |p: &PathBuf| {
+            let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+            skill_babbling::learners::LearnerKind::ALL
+                .iter()
+                .position(|l| l.name() == name)
+                .unwrap_or(usize::MAX)
+        };
+        subs.sort_by(|a, b| rank(a).cmp(&rank(b)).then_with(|| a.cmp(b)));
         for s in subs {
             let a = read_json(&s.join("aggregate.json"), "trial aggregate")?;
             out.push((s, a));

@@ -203,7 +203,7 @@ def trials(
 
 def scaling(
     dofs: Iterable[int] = (10, 20, 30, 40, 50),
-    learners: Iterable[str] = ("elm", "llm"),
+    learners: Iterable[str] = ("elm", "llm", "hybrid"),
     trials: int = 10,
     episodes: int = 2000,
     out: Optional[str] = None,
@@ -292,13 +292,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
     s = sub.add_parser("scaling", help="the scaling study of Sect. 4.3 (Fig. 7)")
     s.add_argument("--dof", type=_ints, default=[10, 20, 30, 40, 50], help="numbers of joints")
-    s.add_argument("--learner", default="elm,llm", help="learners, comma-separated")
+    s.add_argument("--learner", default="elm,llm,hybrid", help="learners, comma-separated")
     s.add_argument("--episodes", type=int, default=2000, help="episode budget of each trial")
     common(s)
     t = sub.add_parser("trials", help="independent trials of one experiment")
     t.add_argument("experiment")
     t.add_argument("--episodes", type=int, default=None, help="episode budget of each trial")
-    t.add_argument("--learner", default=None, help="elm or llm")
+    t.add_argument("--learner", default=None, help="elm, llm or hybrid")
     common(t)
     a = p.parse_args(argv)
 

@@ -534,9 +534,11 @@ mod tests {
         assert_eq!(c.hybrid.radius, 0.2);
         let c = Config::from_toml(ExperimentKind::PlanarArm, "[hybrid]\nradius = 0.3\n").unwrap();
         assert_eq!((c.hybrid.radius, c.llm.radius), (0.3, 0.1));
-        assert_eq!(c.label(), "planar-arm-dof10-seed1");
-        let c = Config::from_toml(ExperimentKind::PlanarArm, "learner = \"hybrid\"\n").unwrap();
+        // The hybrid is the default learner; the paper's ELM keeps the folder names unmarked.
+        assert_eq!(c.learner, LearnerKind::Hybrid);
         assert_eq!(c.label(), "planar-arm-dof10-hybrid-seed1");
+        let c = Config::from_toml(ExperimentKind::PlanarArm, "learner = \"elm\"\n").unwrap();
+        assert_eq!(c.label(), "planar-arm-dof10-seed1");
     }
 
     #[test]

@@ -857,7 +857,8 @@ mod tests {
 
     #[test]
     fn memory_estimate_counts_p_its_copies_and_the_read_out() {
-        let c = Config::preset(ExperimentKind::PlanarArm);
+        let mut c = Config::preset(ExperimentKind::PlanarArm);
+        c.learner = crate::learners::LearnerKind::Elm;
         let elm = 36 * 250 * 250 + 24 * 250 * 10;
         assert_eq!(
             memory_estimate(&c),

@@ -131,7 +131,7 @@ impl Llm {
     }
 
     /// [`Llm::new`] with responsibilities cut off where `|x̂_l|² − min_k |x̂_k|²` exceeds
-    /// `cutoff` (in [1, [`NEGLIGIBLE`]]; the LLM's own is [`NEGLIGIBLE`]): a smaller cutoff
+    /// `cutoff` (from 1 to [`NEGLIGIBLE`], the LLM's own): a smaller cutoff
     /// blends fewer centres, so that predictions and steps cost less.
     pub fn with_cutoff(
         params: Valid<LlmParams>,
