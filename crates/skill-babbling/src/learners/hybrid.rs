@@ -337,6 +337,38 @@ mod tests {
     }
 
     #[test]
+    fn gate_weighs_by_the_share_the_elm_left() {
+        // The residual learns each sample with w λ / (λ + w q), q = hᵀ P h as the ELM's step met
+        // it (weighted rule), or with w itself ungated.
+        let weights = |gate| {
+            let l = HybridLearner {
+                residual: HybridParams {
+                    gate,
+                    ..HybridParams::default()
+                }
+                .check()
+                .unwrap(),
+                ..learner(60)
+            };
+            let mut hybrid = l.init(&X1, &Y1, &mut BabbleRng::seed_from_u64(8)).unwrap();
+            let data = batches(9, 1).swap_remove(0);
+            hybrid.learn(&data);
+            let q = hybrid.elm().leverages().to_vec();
+            assert_eq!(q.len(), data.len());
+            (data, q, hybrid.targets.weights().to_vec())
+        };
+        let lambda = ElmParams::default().forgetting;
+        let (data, q, gated) = weights(ResidualGate::ElmShare);
+        for (i, g) in gated.iter().enumerate() {
+            let w = data.weight(i);
+            assert_eq!(*g, w * (lambda / (lambda + w * q[i])));
+            assert!(*g > 0.0 && *g < w, "sample {i}: weight {w}, gated {g}");
+        }
+        let (data, _, ungated) = weights(ResidualGate::None);
+        assert_eq!(ungated, data.weights());
+    }
+
+    #[test]
     fn serde_round_trip_keeps_the_model() {
         let mut hybrid = learner(30)
             .init(&X1, &Y1, &mut BabbleRng::seed_from_u64(1))

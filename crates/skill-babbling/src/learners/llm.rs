@@ -655,6 +655,40 @@ mod tests {
     }
 
     #[test]
+    fn cutoff_is_kept_and_the_llms_own_is_not_written() {
+        let p = LlmParams::default().check().unwrap();
+        let plain = trained(6, 50);
+        // Files of the LLM itself keep their form (and older files load).
+        assert!(!serde_json::to_string(&plain).unwrap().contains("cutoff"));
+        let mut cut = Llm::with_cutoff(p.clone(), &[0.0, 0.0], &[0.0, 1.0, -1.0], 4.0).unwrap();
+        let mut same = Llm::with_cutoff(p.clone(), &[0.0, 0.0], &[0.0, 1.0, -1.0], 40.0).unwrap();
+        let mut rng = BabbleRng::seed_from_u64(6);
+        for _ in 0..50 {
+            let x: [f64; 2] = [rng.random_range(-0.3..0.3), rng.random_range(-0.3..0.3)];
+            let y = [x[0] + x[1], (4.0 * x[0]).sin(), x[1] * x[1]];
+            let w = rng.random_range(0.1..1.0);
+            cut.learn(&one(&x, &y, w));
+            same.learn(&one(&x, &y, w));
+        }
+        // The LLM's own cutoff is the plain LLM, bit for bit; a smaller one blends fewer maps.
+        assert_eq!(
+            serde_json::to_string(&same).unwrap(),
+            serde_json::to_string(&plain).unwrap()
+        );
+        assert_ne!(cut.predict(&[0.1, 0.1]), plain.predict(&[0.1, 0.1]));
+        let back: Llm = serde_json::from_str(&serde_json::to_string(&cut).unwrap()).unwrap();
+        back.check().unwrap();
+        assert_eq!(back.cutoff(), 4.0);
+        assert_eq!(back.predict(&[0.1, 0.1]), cut.predict(&[0.1, 0.1]));
+        for bad in [0.5, 41.0, f64::NAN] {
+            assert!(
+                Llm::with_cutoff(p.clone(), &[0.0], &[1.0], bad).is_err(),
+                "{bad}"
+            );
+        }
+    }
+
+    #[test]
     fn rejects_bad_settings() {
         for (bad, name) in [
             (0.0, "llm.radius"),
