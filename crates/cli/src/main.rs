@@ -90,7 +90,8 @@ struct Settings {
     /// Seed of the run's random stream (for trials: of the first trial).
     #[arg(long, allow_negative_numbers = true)]
     seed: Option<u64>,
-    /// Inverse-model learner: elm, llm or hybrid (trials: a comma-separated list, e.g. elm,llm,hybrid).
+    /// Inverse-model learner: hybrid (the default), elm (the paper's) or llm (trials: a
+    /// comma-separated list, e.g. elm,llm,hybrid).
     #[arg(long, value_delimiter = ',')]
     learner: Vec<Learner>,
     /// Built-in demonstration of via-points: arc, s or m.
