@@ -49,6 +49,8 @@ enum Learner {
     Elm,
     /// Locally linear model.
     Llm,
+    /// The ELM with a locally linear model of its residual.
+    Hybrid,
 }
 
 impl From<Learner> for LearnerKind {
@@ -56,6 +58,7 @@ impl From<Learner> for LearnerKind {
         match l {
             Learner::Elm => LearnerKind::Elm,
             Learner::Llm => LearnerKind::Llm,
+            Learner::Hybrid => LearnerKind::Hybrid,
         }
     }
 }
@@ -88,7 +91,8 @@ struct Settings {
     /// Seed of the run's random stream (for trials: of the first trial).
     #[arg(long, allow_negative_numbers = true)]
     seed: Option<u64>,
-    /// Inverse-model learner: elm or llm (trials: a comma-separated list, e.g. elm,llm).
+    /// Inverse-model learner: hybrid (the default), elm (the paper's) or llm (trials: a
+    /// comma-separated list, e.g. elm,llm,hybrid).
     #[arg(long, value_delimiter = ',')]
     learner: Vec<Learner>,
     /// Built-in demonstration of via-points: arc, s or m.
@@ -154,7 +158,7 @@ enum Command {
         #[arg(long, value_delimiter = ',', default_value = "10,20,30,40,50")]
         dof: Vec<usize>,
         /// Learners.
-        #[arg(long, value_delimiter = ',', default_value = "elm,llm")]
+        #[arg(long, value_delimiter = ',', default_value = "elm,llm,hybrid")]
         learner: Vec<Learner>,
         /// Trials per point.
         #[arg(long, default_value_t = 10)]
@@ -411,7 +415,7 @@ fn real_main() -> Result<Outcome> {
             if settings.learner.len() > 1 {
                 bail!(
                     "invalid option --learner: `run` takes one learner; compare several with \
-                     `skill-babbling trials {} --learner elm,llm`",
+                     `skill-babbling trials {} --learner elm,llm,hybrid`",
                     settings.kind().name()
                 );
             }

@@ -7,7 +7,7 @@ pub use super::tasks::{BinSettings, ViaSettings};
 use super::tasks::{bin_task, via_task};
 use crate::core::{Check, Valid};
 use crate::error::{Error, Result};
-use crate::learners::{AnyLearner, ElmParams, LearnerKind, LlmParams};
+use crate::learners::{AnyLearner, ElmParams, HybridParams, LearnerKind, LlmParams};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -135,12 +135,16 @@ pub struct Config {
     /// The criteria and noise of the bin-picking task (bin-picking only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bin: Option<BinSettings>,
-    /// The learner.
+    /// The learner (default: the hybrid; the paper's are `elm` and `llm`).
     pub learner: LearnerKind,
     /// ELM settings.
     pub elm: ElmParams,
     /// LLM settings; `radius` d defaults to `gamma`, as in the paper.
     pub llm: LlmParams,
+    /// The hybrid's residual model (its ELM has the `[elm]` settings); `radius` d defaults to
+    /// `gamma`, as the LLM's.
+    #[serde(default)]
+    pub hybrid: HybridParams,
     /// Whether `elm.input_range` still has its default, which the via-point task replaces by
     /// the paper's 2/V when resolving.
     #[serde(skip)]
@@ -190,13 +194,17 @@ impl Config {
             start: None,
             via: None,
             bin: None,
-            // Sect. 4.2: the ELM is the paper's main learner; the LLM is compared with it.
-            learner: LearnerKind::Elm,
+            // Not the paper's: the hybrid (docs/design.md §2) bootstraps as fast as the paper's
+            // ELM and ends as precise as its LLM (README, issue 14); via points keep the ELM.
+            // `learner = "elm"` is the paper's main learner, which the paper's figures use.
+            learner: LearnerKind::Hybrid,
             // Sect. 4.1 and Appendix: H = 250, ε = 0.001, λ = 1 − 1e−6, input weights in
             // [−2, 2], biases in [−1, 1].
             elm: ElmParams::default(),
             // Sect. 4.2: d = γ, η = 0.25.
             llm: LlmParams::default(),
+            // Not in the paper: the LLM's d = γ and η = 0.25 for the residual (docs/design.md §2).
+            hybrid: HybridParams::default(),
             elm_range_default: true,
         };
         let mut preset = match experiment {
@@ -230,6 +238,10 @@ impl Config {
                 eval_every: 50,
                 checkpoint_every: 500,
                 via: Some(ViaSettings::default()),
+                // The ELM, not the hybrid: in the 2V-dimensional outcome space the hybrid's
+                // residual grows thousands of centres, and its episode costs 3 × (S) to 19 ×
+                // (M) the ELM's for errors that both keep far below the paper's (README).
+                learner: LearnerKind::Elm,
                 ..common
             },
             // Sect. 5.3.2: R = 10, γ = 0.02 m, 5000 episodes (Fig. 14); the diagonal noise is
@@ -246,6 +258,7 @@ impl Config {
             },
         };
         preset.llm.radius = preset.gamma;
+        preset.hybrid.radius = preset.gamma;
         preset
     }
 
@@ -276,14 +289,14 @@ impl Config {
                 )));
             }
         }
-        let radius_given = user
-            .get("llm")
-            .and_then(|t| t.as_table())
-            .is_some_and(|t| t.contains_key("radius"));
-        let range_given = user
-            .get("elm")
-            .and_then(|t| t.as_table())
-            .is_some_and(|t| t.contains_key("input_range"));
+        let given = |section: &str, key: &str| {
+            user.get(section)
+                .and_then(|t| t.as_table())
+                .is_some_and(|t| t.contains_key(key))
+        };
+        let radius_given = given("llm", "radius");
+        let hybrid_radius_given = given("hybrid", "radius");
+        let range_given = given("elm", "input_range");
         let mut merged = toml::Table::try_from(Config::preset(experiment))
             .map_err(|e| invalid(e.to_string()))?;
         merge(&mut merged, user);
@@ -291,6 +304,9 @@ impl Config {
         config.elm_range_default = !range_given;
         if !radius_given {
             config.llm.radius = config.gamma;
+        }
+        if !hybrid_radius_given {
+            config.hybrid.radius = config.gamma;
         }
         Ok(config)
     }
@@ -389,7 +405,7 @@ impl Config {
 
     /// The learner these settings select, checked.
     pub fn learner(&self) -> Result<AnyLearner> {
-        AnyLearner::new(self.learner, &self.elm, &self.llm)
+        AnyLearner::new(self.learner, &self.elm, &self.llm, &self.hybrid)
     }
 
     /// The resolved settings as TOML.
@@ -439,6 +455,7 @@ impl Check for Config {
         crate::error::check::level("sigma_act", sa)?;
         self.elm.check_ref()?;
         self.llm.check_ref()?;
+        self.hybrid.check_ref()?;
         Ok(())
     }
 }
@@ -459,6 +476,7 @@ impl Config {
         let learner = match self.learner {
             LearnerKind::Elm => "",
             LearnerKind::Llm => "-llm",
+            LearnerKind::Hybrid => "-hybrid",
         };
         format!(
             "{}{variant}{learner}-seed{}",
@@ -494,6 +512,37 @@ mod tests {
         let h = Config::preset(ExperimentKind::ArmHeight).resolve().unwrap();
         assert_eq!((h.rollouts, h.gamma, h.sigma_act), (100, 0.2, Some(0.26)));
         assert!(h.direction && !c.direction);
+    }
+
+    /// The hybrid's residual radius follows γ unless set, as the LLM's does; its ELM is the
+    /// `[elm]` one (the via-point input range 2/V, bin picking's input scaling).
+    #[test]
+    fn hybrid_settings_follow_gamma_and_the_elm() {
+        let c = Config::from_toml(
+            ExperimentKind::BinPicking,
+            "learner = \"hybrid\"\n[hybrid]\nlearning_rate = 0.5\n",
+        )
+        .unwrap()
+        .resolve()
+        .unwrap();
+        assert_eq!((c.hybrid.radius, c.hybrid.learning_rate), (0.02, 0.5));
+        let AnyLearner::Hybrid(h) = c.learner().unwrap() else {
+            panic!("not a hybrid: {:?}", c.learner());
+        };
+        assert!(
+            h.elm.input_scaling.is_some(),
+            "bin picking's input scaling lost"
+        );
+        assert_eq!(h.residual.radius, 0.02);
+        let c = Config::from_toml(ExperimentKind::PlanarArm, "gamma = 0.2\n[hybrid]\n").unwrap();
+        assert_eq!(c.hybrid.radius, 0.2);
+        let c = Config::from_toml(ExperimentKind::PlanarArm, "[hybrid]\nradius = 0.3\n").unwrap();
+        assert_eq!((c.hybrid.radius, c.llm.radius), (0.3, 0.1));
+        // The hybrid is the default learner; the paper's ELM keeps the folder names unmarked.
+        assert_eq!(c.learner, LearnerKind::Hybrid);
+        assert_eq!(c.label(), "planar-arm-dof10-hybrid-seed1");
+        let c = Config::from_toml(ExperimentKind::PlanarArm, "learner = \"elm\"\n").unwrap();
+        assert_eq!(c.label(), "planar-arm-dof10-seed1");
     }
 
     #[test]

@@ -211,6 +211,7 @@ impl ReproducePlan {
         } else {
             &[10, 20, 30, 40, 50]
         };
+        // The paper's two learners (the scaling study's own default adds the hybrid).
         let learners = [LearnerKind::Elm, LearnerKind::Llm];
         let scaling = ScalingPlan::new(&base, dofs, &learners, trials, &out.join(SCALING))?;
         studies.push(Study {
@@ -1142,12 +1143,28 @@ mod tests {
         );
         assert_eq!(
             cmd(HEIGHT_NS),
-            "skill-babbling trials arm-height --trials 10 --config \
+            "skill-babbling trials arm-height --trials 10 --learner elm --config \
              OUT/height-near-singular/settings.toml --out OUT/height-near-singular"
         );
         assert_eq!(
             cmd(BIN),
-            "skill-babbling trials bin-picking --trials 3 --out OUT/bin-picking"
+            "skill-babbling trials bin-picking --trials 3 --learner elm --out OUT/bin-picking"
         );
+        // Every study runs the paper's learners: the ELM, and the LLM beside it in the scaling.
+        for s in &plan.studies {
+            for p in s.plans() {
+                let want = if s.id == SCALING {
+                    ["elm", "llm"].as_slice()
+                } else {
+                    &["elm"]
+                };
+                assert!(
+                    want.contains(&p.learner.as_str()),
+                    "{}: {}",
+                    s.id,
+                    p.learner
+                );
+            }
+        }
     }
 }

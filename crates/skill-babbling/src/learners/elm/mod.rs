@@ -173,6 +173,8 @@ struct Scratch {
     u: Vec<f64>,
     /// N: one sample's residual (sequential rule).
     resid: Vec<f64>,
+    /// R: `hᵀ P h` of each sample of the latest update, with `P` as that sample met it.
+    leverage: Vec<f64>,
 }
 
 impl Learner for Valid<ElmParams> {
@@ -281,6 +283,28 @@ impl Elm {
             None => x,
         };
         hidden_layer(out, &self.bias, &self.w_inp, xs);
+    }
+
+    /// `q_k = h_kᵀ P_k h_k` of each sample of the latest [`InverseModel::learn`] call, in order,
+    /// with `P_k` as sample k met it (empty before the first call, also after a resume): the
+    /// weighted rule removes the share `w q / (λ + w q)` of a sample's error, so
+    /// `λ / (λ + w q)` is the share it leaves to a residual model.
+    pub fn leverages(&self) -> &[f64] {
+        &self.scratch.leverage
+    }
+
+    /// `g(x_k)` into `y` for the input `x_k = samples.input(k)` of the latest
+    /// [`InverseModel::learn`] call, which must have been given `samples`: the same bits as
+    /// [`InverseModel::predict_into`], but the batch update's hidden activations are reused
+    /// instead of computed again (a sigmoid layer per sample).
+    pub fn predict_learned_into(&self, samples: &Samples, k: usize, y: &mut [f64]) {
+        let h = self.params.hidden;
+        let hm = &self.scratch.hm;
+        if self.params.update == RlsUpdate::Batch && hm.len() == h * samples.len() {
+            multi_dot(&self.w_out, &hm[k * h..(k + 1) * h], y);
+        } else {
+            self.predict_into(samples.input(k), y);
+        }
     }
 
     /// Whether `P` is exactly (bitwise) symmetric, for tests.
