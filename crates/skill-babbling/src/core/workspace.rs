@@ -161,7 +161,7 @@ impl Prototypes {
     /// Writes prototype `i` into its block (which it opens when it is the block's first).
     fn put_lane(&mut self, i: usize) {
         let d = self.dim;
-        if i % LANES == 0 {
+        if i.is_multiple_of(LANES) {
             self.lanes
                 .0
                 .resize(self.lanes.0.len() + LANES * d, f64::INFINITY);
