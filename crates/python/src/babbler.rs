@@ -71,9 +71,9 @@ struct CustomSkill {
 
 fn learner_arg(obj: Option<&Bound<'_, PyAny>>, gamma: f64) -> PyResult<AnyLearner> {
     let Some(obj) = obj else {
-        // The library's default learner, as in the experiments' presets (its radius d = γ).
+        // The library's default learner, as in the experiments' presets: the paper's ELM.
         return AnyLearner::new(
-            skill_babbling::learners::LearnerKind::Hybrid,
+            skill_babbling::learners::LearnerKind::Elm,
             &ElmParams::default(),
             &LlmParams::default(),
             &HybridParams {
@@ -211,7 +211,7 @@ pub(crate) fn write_skill(
 /// - ``sigma_task``: σ_tsk, spread of the targets around the seed, task-space units
 ///   (default 0.75 γ).
 /// - ``bounds``: ``(lower, upper)``, each shape (N,): every proposed action is clipped to it.
-/// - ``learner``: ``"hybrid"`` (the default), ``"elm"``, ``"llm"``, ``sb.Elm(...)``,
+/// - ``learner``: ``"elm"`` (the default), ``"llm"``, ``"hybrid"``, ``sb.Elm(...)``,
 ///   ``sb.Llm(...)`` or ``sb.Hybrid(...)``.
 /// - ``criteria``: extra weighting criteria: ``sb.Softmax``, ``sb.InRegion``, ``sb.Feasible``,
 ///   ``sb.Direction`` or callables ``(seed (M,), targets (R, M), actions (R, N), outcomes (R, M))

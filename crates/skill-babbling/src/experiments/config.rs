@@ -135,7 +135,7 @@ pub struct Config {
     /// The criteria and noise of the bin-picking task (bin-picking only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bin: Option<BinSettings>,
-    /// The learner (default: the hybrid; the paper's are `elm` and `llm`).
+    /// The learner (default: the paper's ELM; `llm` and `hybrid` by name).
     pub learner: LearnerKind,
     /// ELM settings.
     pub elm: ElmParams,
@@ -194,10 +194,10 @@ impl Config {
             start: None,
             via: None,
             bin: None,
-            // Not the paper's: the hybrid (docs/design.md §2) bootstraps as fast as the paper's
-            // ELM and ends as precise as its LLM (README, issue 14); via points keep the ELM.
-            // `learner = "elm"` is the paper's main learner, which the paper's figures use.
-            learner: LearnerKind::Hybrid,
+            // Sect. 4.2: the ELM is the paper's main learner. The hybrid (docs/design.md §2)
+            // would be the default only within 1.5 × the ELM's time per episode (issue 14); it
+            // costs 1.51-1.57 × since the ELM's speed-up, so it is selected by name.
+            learner: LearnerKind::Elm,
             // Sect. 4.1 and Appendix: H = 250, ε = 0.001, λ = 1 − 1e−6, input weights in
             // [−2, 2], biases in [−1, 1].
             elm: ElmParams::default(),
@@ -238,10 +238,6 @@ impl Config {
                 eval_every: 50,
                 checkpoint_every: 500,
                 via: Some(ViaSettings::default()),
-                // The ELM, not the hybrid: in the 2V-dimensional outcome space the hybrid's
-                // residual grows thousands of centres, and its episode costs 3 × (S) to 19 ×
-                // (M) the ELM's for errors that both keep far below the paper's (README).
-                learner: LearnerKind::Elm,
                 ..common
             },
             // Sect. 5.3.2: R = 10, γ = 0.02 m, 5000 episodes (Fig. 14); the diagonal noise is
@@ -538,11 +534,11 @@ mod tests {
         assert_eq!(c.hybrid.radius, 0.2);
         let c = Config::from_toml(ExperimentKind::PlanarArm, "[hybrid]\nradius = 0.3\n").unwrap();
         assert_eq!((c.hybrid.radius, c.llm.radius), (0.3, 0.1));
-        // The hybrid is the default learner; the paper's ELM keeps the folder names unmarked.
-        assert_eq!(c.learner, LearnerKind::Hybrid);
-        assert_eq!(c.label(), "planar-arm-dof10-hybrid-seed1");
-        let c = Config::from_toml(ExperimentKind::PlanarArm, "learner = \"elm\"\n").unwrap();
+        // The paper's ELM is the default learner and keeps the folder names unmarked.
+        assert_eq!(c.learner, LearnerKind::Elm);
         assert_eq!(c.label(), "planar-arm-dof10-seed1");
+        let c = Config::from_toml(ExperimentKind::PlanarArm, "learner = \"hybrid\"\n").unwrap();
+        assert_eq!(c.label(), "planar-arm-dof10-hybrid-seed1");
     }
 
     #[test]

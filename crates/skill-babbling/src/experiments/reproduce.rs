@@ -1143,12 +1143,12 @@ mod tests {
         );
         assert_eq!(
             cmd(HEIGHT_NS),
-            "skill-babbling trials arm-height --trials 10 --learner elm --config \
+            "skill-babbling trials arm-height --trials 10 --config \
              OUT/height-near-singular/settings.toml --out OUT/height-near-singular"
         );
         assert_eq!(
             cmd(BIN),
-            "skill-babbling trials bin-picking --trials 3 --learner elm --out OUT/bin-picking"
+            "skill-babbling trials bin-picking --trials 3 --out OUT/bin-picking"
         );
         // Every study runs the paper's learners: the ELM, and the LLM beside it in the scaling.
         for s in &plan.studies {

@@ -137,6 +137,23 @@ pub struct Hybrid {
 }
 
 impl Hybrid {
+    /// Adds the residual's prediction at every row of `xs` (K × M) to the rows of `ys`
+    /// (K × N); allocates nothing for up to 128 outputs.
+    fn add_residual(&self, xs: &[f64], ys: &mut [f64]) {
+        let (m, n) = (self.input_dim().max(1), self.output_dim().max(1));
+        let mut buf = [0.0; 128];
+        let mut heap;
+        let r: &mut [f64] = if n <= buf.len() {
+            &mut buf[..n]
+        } else {
+            heap = vec![0.0; n];
+            &mut heap
+        };
+        for (x, y) in xs.chunks_exact(m).zip(ys.chunks_exact_mut(n)) {
+            self.residual.predict_into(x, r);
+            y.iter_mut().zip(r.iter()).for_each(|(a, b)| *a += b);
+        }
+    }
     /// The residual model's settings.
     pub fn params(&self) -> &HybridParams {
         &self.params
@@ -167,19 +184,16 @@ impl InverseModel for Hybrid {
         self.elm.output_dim()
     }
 
-    /// Allocates nothing for up to 128 outputs (the residual's part needs a buffer).
     fn predict_into(&self, x: &[f64], y: &mut [f64]) {
         self.elm.predict_into(x, y);
-        let mut buf = [0.0; 128];
-        let mut heap;
-        let r: &mut [f64] = if y.len() <= buf.len() {
-            &mut buf[..y.len()]
-        } else {
-            heap = vec![0.0; y.len()];
-            &mut heap
-        };
-        self.residual.predict_into(x, r);
-        y.iter_mut().zip(r.iter()).for_each(|(a, b)| *a += b);
+        self.add_residual(x, y);
+    }
+
+    /// The ELM's part of all rows together (it reads its read-out weights once for them),
+    /// then each row's residual: the same values as [`Hybrid::predict_into`] row by row.
+    fn predict_rows_into(&self, xs: &[f64], ys: &mut [f64]) {
+        self.elm.predict_rows_into(xs, ys);
+        self.add_residual(xs, ys);
     }
 
     fn learn(&mut self, samples: &Samples) {
