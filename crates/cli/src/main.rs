@@ -496,7 +496,22 @@ fn real_main() -> Result<Outcome> {
             let opts = trials_options(trials, j, &out, &output, &progress);
             let learners: Vec<LearnerKind> = learner.iter().map(|&l| l.into()).collect();
             let started = std::time::Instant::now();
-            let s = scaling::run_scaling(&base, &dof, &learners, &opts)?;
+            let s = match scaling::run_scaling(&base, &dof, &learners, &opts) {
+                Ok(s) => s,
+                // Stopped by Ctrl-C: checkpointed like `trials`, and resumed the same way.
+                Err(_) if progress.stop_requested() => {
+                    progress.finish();
+                    let list = |v: Vec<String>| v.join(",");
+                    let command = format!(
+                        "scaling --dof {} --learner {} --trials {trials} --episodes {episodes} --out {}",
+                        list(dof.iter().map(usize::to_string).collect()),
+                        list(learners.iter().map(|l| l.name().to_string()).collect()),
+                        out.display()
+                    );
+                    return Ok(ended(&progress, &command));
+                }
+                Err(e) => return Err(e.into()),
+            };
             progress.finish();
             output::print_scaling(&s, &out);
             println!("  took {:.1} s", started.elapsed().as_secs_f64());
