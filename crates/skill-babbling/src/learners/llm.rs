@@ -432,9 +432,6 @@ impl InverseModel for Llm {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::{BabblingParams, GaussianNoise, Prototypes, SkillBabbler};
-    use crate::evaluation::metrics::{error_stats, reaching_errors};
-    use crate::tasks::planar_arm::{PlanarArm, paper_test_sets};
     use rand::{RngExt, SeedableRng};
 
     fn one(x: &[f64], y: &[f64], w: f64) -> Samples {
@@ -720,27 +717,8 @@ mod tests {
 
     #[test]
     fn skill_babbling_learns_the_ten_joint_arm() {
-        let arm = PlanarArm::paper(10).unwrap();
-        let set = paper_test_sets(&arm).unwrap().swap_remove(0);
-        let mut b = SkillBabbler::builder(
-            BabblingParams::new(10, 0.075).check().unwrap(),
-            LlmParams::default().check().unwrap(),
-            Prototypes::new(2, 0.1).unwrap(),
-            GaussianNoise::isotropic(0.2).unwrap(),
-        )
-        .seed(1)
-        .start_on(&arm, arm.home_posture())
-        .unwrap();
-        let median = |b: &SkillBabbler<Llm, Prototypes>| {
-            error_stats(&reaching_errors(&arm, b.model(), &set.targets))
-                .unwrap()
-                .median
-        };
-        let start = median(&b);
-        for _ in 0..300 {
-            b.step(&arm).unwrap();
-        }
-        let end = median(&b);
+        let (start, end, b) =
+            crate::learners::testing::babble_ten_joints(LlmParams::default().check().unwrap(), 300);
         assert!(b.model().centres() > 20, "{} centres", b.model().centres());
         assert!(
             end < 0.5 * start,
