@@ -10,12 +10,14 @@
 //! fixed seed, so that the collision checks take realistic paths; `plant_rollout_babbled` times
 //! the rollout on actions recorded from a real trial instead.
 
+mod common;
+
 use std::sync::OnceLock;
 
 use rand::{RngExt, SeedableRng};
 use skill_babbling::core::{
-    BabbleRng, BabblingParams, Check, ExplorationNoise, Feasible, GaussianNoise, InverseModel,
-    Learner, Observers, Plant, Prototypes, Samples, SkillBabbler, SoftmaxNorm, StopRule,
+    BabbleRng, BabblingParams, Check, ExplorationNoise, Feasible, GaussianNoise, Learner,
+    Observers, Plant, Prototypes, Samples, SkillBabbler, SoftmaxNorm, StopRule,
 };
 use skill_babbling::dmp::DmpParams;
 use skill_babbling::evaluation::{Evaluator, RolloutMetric};
@@ -267,30 +269,15 @@ fn elm_and_batches() -> (Elm, Vec<Samples>) {
 /// One batch RLS update of the ELM with an episode's 10 weighted samples (3-D in, 77-D out).
 #[divan::bench(sample_count = 200, sample_size = 10)]
 fn elm_learn(bencher: divan::Bencher) {
-    let (mut elm, batches) = elm_and_batches();
-    let mut i = 0;
-    bencher.bench_local(|| {
-        elm.learn(divan::black_box(&batches[i % batches.len()]));
-        i += 1;
-    });
+    let (elm, batches) = elm_and_batches();
+    common::elm_learn(bencher, elm, &batches);
 }
 
 /// One prediction `g(x)` of the ELM (H = 250, 3 inputs, 77 outputs).
 #[divan::bench(sample_count = 200, sample_size = 100)]
 fn elm_predict(bencher: divan::Bencher) {
-    let (mut elm, batches) = elm_and_batches();
-    for b in &batches {
-        elm.learn(b);
-    }
-    let f = fixture();
-    let mut y = vec![0.0; elm.output_dim()];
-    let mut i = 0;
-    bencher.bench_local(|| {
-        let x = &f.outcomes[i % ACTIONS];
-        i += 1;
-        elm.predict_into(divan::black_box(x), &mut y);
-        divan::black_box(&y);
-    });
+    let (elm, batches) = elm_and_batches();
+    common::elm_predict(bencher, elm, &batches, &fixture().outcomes.clone());
 }
 
 /// One episode `SkillBabbler::step()` of the paper's setup after [`WARM_UP`] episodes

@@ -6,13 +6,15 @@
 //! evaluation of the 5 test targets. Everything runs on one thread. Run with
 //! `cargo bench --bench via_points`.
 
+mod common;
+
 use std::sync::OnceLock;
 
 use rand::{RngExt, SeedableRng};
 use skill_babbling::core::{
     BabbleRng, BabblingParams, Check, Criterion, EpisodeView, ExplorationNoise, GaussianNoise,
-    InverseModel, Learner, Observers, Plant, Prototypes, Rollout, Rows, Samples, SkillBabbler,
-    SoftmaxNorm, StopRule,
+    Learner, Observers, Plant, Prototypes, Rollout, Rows, Samples, SkillBabbler, SoftmaxNorm,
+    StopRule,
 };
 use skill_babbling::dmp::DmpParams;
 use skill_babbling::evaluation::Evaluator;
@@ -205,27 +207,15 @@ fn elm_and_batches() -> (Elm, Vec<Samples>) {
 /// One batch RLS update of the ELM with an episode's R = 20 weighted samples (2-D in, 20-D out).
 #[divan::bench(sample_count = 200, sample_size = 10)]
 fn elm_learn(bencher: divan::Bencher) {
-    let (mut elm, batches) = elm_and_batches();
-    let mut i = 0;
-    bencher.bench_local(|| {
-        elm.learn(divan::black_box(&batches[i % batches.len()]));
-        i += 1;
-    });
+    let (elm, batches) = elm_and_batches();
+    common::elm_learn(bencher, elm, &batches);
 }
 
 /// One prediction `g(x)` of the ELM (H = 250, 2 inputs, 20 outputs).
 #[divan::bench(sample_count = 200, sample_size = 100)]
 fn elm_predict(bencher: divan::Bencher) {
-    let (mut elm, batches) = elm_and_batches();
-    for b in &batches {
-        elm.learn(b);
-    }
-    let x = batches[0].input(0).to_vec();
-    let mut y = vec![0.0; elm.output_dim()];
-    bencher.bench_local(|| {
-        elm.predict_into(divan::black_box(&x), &mut y);
-        divan::black_box(&y);
-    });
+    let (elm, batches) = elm_and_batches();
+    common::elm_predict(bencher, elm, &batches, &[batches[0].input(0).to_vec()]);
 }
 
 /// One episode `SkillBabbler::step()` of the preset after [`WARM_UP`] episodes (evaluation
