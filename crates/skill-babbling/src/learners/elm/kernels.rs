@@ -203,8 +203,9 @@ fn scale_sub_loop(v: &mut [f64], scale: f64, x: &[f64], f: &[f64]) {
 /// a 10-joint episode. The sigmoid is hand-written because the sigmoids were 40 % of an
 /// episode with the C library's `exp` (one call per neuron, never vectorised); this loop
 /// vectorises and computes the same function to within a few ulp. On x86-64 it runs with
-/// AVX-512 or AVX2 where the CPU has them: only the vector width changes (no fused
-/// multiply-add), so every CPU gives the same bits. NaN stays NaN.
+/// AVX-512, or AVX2 with FMA, where the CPU has them: only the vector width changes (the
+/// exponential's fused multiply-adds are `f64::mul_add`, exact on every CPU), so every CPU
+/// gives the same bits. NaN stays NaN.
 pub(super) fn hidden_layer(out: &mut [f64], bias: &[f64], w: &[f64], x: &[f64]) {
     #[cfg(target_arch = "x86_64")]
     {
@@ -212,8 +213,9 @@ pub(super) fn hidden_layer(out: &mut [f64], bias: &[f64], w: &[f64], x: &[f64]) 
             // SAFETY: the CPU supports AVX-512F, checked just above.
             return unsafe { hidden_avx512(out, bias, w, x) };
         }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2, checked just above.
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU supports AVX2 and FMA, checked just above.
             return unsafe { hidden_avx2(out, bias, w, x) };
         }
     }
@@ -227,7 +229,7 @@ fn hidden_avx512(out: &mut [f64], bias: &[f64], w: &[f64], x: &[f64]) {
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 fn hidden_avx2(out: &mut [f64], bias: &[f64], w: &[f64], x: &[f64]) {
     hidden_loop(out, bias, w, x)
 }
@@ -264,8 +266,11 @@ fn sigmoid_loop(a: &mut [f64]) {
 ///
 /// The table replaced a degree-13 series on `|r| ≤ ln 2 / 2` (the same error bound, a few
 /// ulp): measured on this project's AVX-512 machine, 2500 sigmoids took 2.8 µs against 3.8-4.0
-/// µs (medians of 201), and an episode computes about 5000 of them. The division of
-/// `1 / (1 + e^{−a})` stays: a reciprocal estimate with Newton steps was no faster.
+/// µs (medians of 201), and an episode computes about 5000 of them. Its range reduction and
+/// series are fused multiply-adds (one rounding each instead of two, and half the
+/// instructions): an ELM prediction (H = 250, 10 outputs) 0.61 µs instead of 0.69 µs. The
+/// division of `1 / (1 + e^{−a})` stays: a linear estimate with four Newton steps on
+/// `(1, 2]` (`σ` from `e^{−|a|}`) was no faster (0.64 µs) and less accurate.
 #[inline(always)]
 fn exp_bounded(x: f64) -> f64 {
     // Adding 1.5·2^52 rounds to an integer held in the low mantissa bits.
@@ -318,12 +323,12 @@ fn exp_bounded(x: f64) -> f64 {
         1.0 / 120.0,
         1.0 / 720.0,
     ];
-    let t = x * (32.0 * std::f64::consts::LOG2_E) + SHIFT;
+    let t = x.mul_add(32.0 * std::f64::consts::LOG2_E, SHIFT);
     let n = t - SHIFT;
-    let r = (x - n * LN2_HI) - n * LN2_LO;
+    let r = (-n).mul_add(LN2_LO, (-n).mul_add(LN2_HI, x));
     let mut p = INV_FACT[6];
     for c in INV_FACT[..6].iter().rev() {
-        p = p * r + c;
+        p = p.mul_add(r, *c);
     }
     // The low bits of t's pattern are n (two's complement): its low 5 bits are j, and the
     // next 12 give q, so that q + 1023 is the biased exponent of 2^q.
@@ -465,30 +470,95 @@ pub(super) fn symmetric_times(u: &mut [f64], p: &LineMatrix, x: &[f64], r: usize
     );
 }
 
-/// `W ← W + V E` for the H × N matrix `W`, the H × R matrix `V` and the R × N matrix `E`
-/// (column-major): the read-out step of the batch RLS update.
+/// `out[t, :] = Σ_k c(t, k) B[k, :]` (or `out[t, :] + Σ_k …` with `add`) for the row-major
+/// `rows × n` matrix `out` and `kdim × n` matrix `B`, with `c(t, k) = c[t · ct + k · ck]`:
+/// the read-out of the ELM (rows = targets, `c` = hidden activations, `B` = `W_out`) and its
+/// RLS step (rows = neurons, `c` = the vectors `v_k`, `B` = the residuals).
 ///
-/// Every entry is `W_ij + (Σ_k V_ik E_kj)` with the sum a chain of fused multiply-adds in
-/// ascending `k`, the same bits as faer's product (checked at H = 250, R = 10, N = 3, 10, 50
-/// and 77). With AVX-512 it is the kernel of [`symmetric_times`], because faer's setup and
-/// packing outweighed the 25 000 multiply-adds: measured at H = 250, R = N = 10, the whole
-/// update took 54.6 µs with faer here and 50.7-53.4 µs with this kernel (medians).
-pub(super) fn add_product(w: &mut [f64], v: &[f64], e: &[f64], h: usize, r: usize, n: usize) {
-    assert!(w.len() == h * n && v.len() == h * r && e.len() == r * n);
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx512f") {
-        // SAFETY: the CPU supports AVX-512F (checked just above) and the slices have the
-        // lengths the kernel reads and writes (asserted above).
-        return unsafe { avx512::product(w, v, h, e, h, r, n, 1.0, true) };
+/// Every entry's sum is a chain of fused multiply-adds in ascending `k` starting from zero,
+/// then added to `out` when `add`; the AVX-512 kernel and the portable loop (also run with
+/// AVX2 and FMA) give the same bits, and a row's result does not depend on how many rows are
+/// computed together. With `W_out` kept row-major (each neuron's N weights together) the
+/// kernel broadcasts one activation against whole vectors of outputs, so that 11 targets'
+/// predictions read the weights once: at N = 50 the read-out of an episode's predictions
+/// took about 17 µs of a 100 µs episode with dot products over column-major weights.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn rows_times(
+    out: &mut [f64],
+    c: &[f64],
+    ct: usize,
+    ck: usize,
+    b: &[f64],
+    kdim: usize,
+    n: usize,
+    add: bool,
+) {
+    let rows = out.len() / n.max(1);
+    assert!(out.len() == rows * n && b.len() >= kdim * n);
+    if rows == 0 || n == 0 {
+        return;
     }
-    matmul(
-        MatMut::from_column_major_slice_mut(w, h, n),
-        Accum::Add,
-        MatRef::from_column_major_slice(v, h, r),
-        MatRef::from_column_major_slice(e, r, n),
-        1.0,
-        Par::Seq,
-    );
+    assert!(kdim == 0 || c.len() > (rows - 1) * ct + (kdim - 1) * ck);
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports AVX-512F (checked just above); the lengths are asserted.
+            return unsafe { avx512::rows_times(out, c, ct, ck, b, kdim, n, add) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU supports AVX2 and FMA, checked just above.
+            return unsafe { rows_times_avx2(out, c, ct, ck, b, kdim, n, add) };
+        }
+    }
+    rows_times_lanes(out, c, ct, ck, b, kdim, n, add)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[allow(clippy::too_many_arguments)]
+#[target_feature(enable = "avx2,fma")]
+fn rows_times_avx2(
+    out: &mut [f64],
+    c: &[f64],
+    ct: usize,
+    ck: usize,
+    b: &[f64],
+    kdim: usize,
+    n: usize,
+    add: bool,
+) {
+    rows_times_lanes(out, c, ct, ck, b, kdim, n, add)
+}
+
+/// [`rows_times`] in portable loops (8 outputs at a time), with the kernel's order.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn rows_times_lanes(
+    out: &mut [f64],
+    c: &[f64],
+    ct: usize,
+    ck: usize,
+    b: &[f64],
+    kdim: usize,
+    n: usize,
+    add: bool,
+) {
+    for (t, row) in out.chunks_exact_mut(n).enumerate() {
+        for o0 in (0..n).step_by(8) {
+            let w = (n - o0).min(8);
+            let mut acc = [0.0; 8];
+            for k in 0..kdim {
+                let ctk = c[t * ct + k * ck];
+                let bk = &b[k * n + o0..k * n + o0 + w];
+                for (a, bv) in acc.iter_mut().zip(bk) {
+                    *a = bv.mul_add(ctk, *a);
+                }
+            }
+            for (o, a) in row[o0..o0 + w].iter_mut().zip(&acc) {
+                *o = if add { *o + a } else { *a };
+            }
+        }
+    }
 }
 
 /// `P ← P + α Z Zᵀ` for the symmetric H × H matrix `P` and the H × R matrix `Z` (column-major):
@@ -667,6 +737,133 @@ mod avx512 {
                 }
             }
             c0 += nc;
+        }
+    }
+
+    /// See [`super::rows_times`]: blocks of up to 8 vectors (64 outputs) by groups of rows,
+    /// as many as keep 24 accumulators or fewer in registers.
+    ///
+    /// # Safety
+    ///
+    /// The CPU must support AVX-512F; `out.len() = rows · n`, `b.len() ≥ kdim · n`, and
+    /// `c` holds index `(rows − 1) · ct + (kdim − 1) · ck`.
+    #[allow(clippy::too_many_arguments)]
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn rows_times(
+        out: &mut [f64],
+        c: &[f64],
+        ct: usize,
+        ck: usize,
+        b: &[f64],
+        kdim: usize,
+        n: usize,
+        add: bool,
+    ) {
+        let rows = out.len() / n;
+        let (op, cp, bp) = (out.as_mut_ptr(), c.as_ptr(), b.as_ptr());
+        let mut o0 = 0;
+        while o0 < n {
+            let vb = (n - o0).div_ceil(8).min(8);
+            let mut t0 = 0;
+            while t0 < rows {
+                let left = rows - t0;
+                // SAFETY: rows t0.. and outputs o0.. exist; the caller guarantees the rest.
+                let done = unsafe {
+                    macro_rules! call {
+                        ($v:literal, $t:literal) => {{
+                            if left > 1 {
+                                rows_block::<$v, $t>(
+                                    op,
+                                    cp,
+                                    ct,
+                                    ck,
+                                    bp,
+                                    kdim,
+                                    n,
+                                    o0,
+                                    t0,
+                                    left.min($t),
+                                    add,
+                                );
+                                left.min($t)
+                            } else {
+                                rows_block::<$v, 1>(op, cp, ct, ck, bp, kdim, n, o0, t0, 1, add);
+                                1
+                            }
+                        }};
+                    }
+                    match vb {
+                        1 => call!(1, 8),
+                        2 => call!(2, 8),
+                        3 => call!(3, 6),
+                        4 => call!(4, 5),
+                        5 => call!(5, 4),
+                        6 => call!(6, 3),
+                        7 => call!(7, 3),
+                        _ => call!(8, 3),
+                    }
+                };
+                t0 += done;
+            }
+            o0 += 8 * vb;
+        }
+    }
+
+    /// Rows `t0..t0 + count` (count ≤ T; rows past them repeat the last one and are not
+    /// stored), outputs `o0..o0 + 8 V` (masked at n).
+    ///
+    /// # Safety
+    ///
+    /// AVX-512F; as [`rows_times`], with `t0 + count ≤ rows` and `o0 < n`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn rows_block<const V: usize, const T: usize>(
+        out: *mut f64,
+        c: *const f64,
+        ct: usize,
+        ck: usize,
+        b: *const f64,
+        kdim: usize,
+        n: usize,
+        o0: usize,
+        t0: usize,
+        count: usize,
+        add: bool,
+    ) {
+        // SAFETY (whole body): loads of `b` and stores of `out` are masked to outputs < n of
+        // rows < kdim (`b`) or < t0 + count (`out`); `c` is read at rows clamped below
+        // t0 + count and k < kdim. Disabled lanes touch no memory; addresses use
+        // `wrapping_add`.
+        #[allow(unused_unsafe)]
+        unsafe {
+            let m: [__mmask8; V] = std::array::from_fn(|v| lanes((n - o0).saturating_sub(8 * v)));
+            let rows: [usize; T] = std::array::from_fn(|t| t0 + t.min(count - 1));
+            let mut acc = [[_mm512_setzero_pd(); V]; T];
+            for k in 0..kdim {
+                let bk = b.wrapping_add(k * n + o0);
+                let mut bv = [_mm512_setzero_pd(); V];
+                for v in 0..V {
+                    bv[v] = _mm512_maskz_loadu_pd(m[v], bk.wrapping_add(8 * v));
+                }
+                for t in 0..T {
+                    let s = _mm512_set1_pd(*c.add(rows[t] * ct + k * ck));
+                    for v in 0..V {
+                        acc[t][v] = _mm512_fmadd_pd(bv[v], s, acc[t][v]);
+                    }
+                }
+            }
+            for t in 0..count {
+                for v in 0..V {
+                    let at = out.wrapping_add((t0 + t) * n + o0 + 8 * v);
+                    let r = if add {
+                        _mm512_add_pd(_mm512_maskz_loadu_pd(m[v], at), acc[t][v])
+                    } else {
+                        acc[t][v]
+                    };
+                    _mm512_mask_storeu_pd(at, m[v], r);
+                }
+            }
         }
     }
 
@@ -945,51 +1142,6 @@ mod tests {
         }
     }
 
-    /// The read-out step gives faer's bits at the learner's sizes (and is within rounding of
-    /// them anywhere).
-    #[test]
-    fn read_out_step_matches_faer() {
-        let mut seed = 5u64;
-        let mut next = move || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-        };
-        for (h, r, n) in [
-            (250, 10, 3),
-            (250, 10, 10),
-            (250, 10, 50),
-            (250, 10, 77),
-            (37, 13, 5),
-        ] {
-            let v: Vec<f64> = (0..h * r).map(|_| next()).collect();
-            let e: Vec<f64> = (0..r * n).map(|_| next()).collect();
-            let w0: Vec<f64> = (0..h * n).map(|_| next()).collect();
-            let mut want = w0.clone();
-            matmul(
-                MatMut::from_column_major_slice_mut(&mut want, h, n),
-                Accum::Add,
-                MatRef::from_column_major_slice(&v, h, r),
-                MatRef::from_column_major_slice(&e, r, n),
-                1.0,
-                Par::Seq,
-            );
-            let mut w = w0;
-            add_product(&mut w, &v, &e, h, r, n);
-            for (a, b) in w.iter().zip(&want) {
-                assert!(
-                    (a - b).abs() <= 1e-14 * (1.0 + b.abs()),
-                    "({h}, {r}, {n}): {a} against {b}"
-                );
-                #[cfg(target_arch = "x86_64")]
-                if h == 250 && std::arch::is_x86_feature_detected!("avx512f") {
-                    assert_eq!(a.to_bits(), b.to_bits(), "({h}, {r}, {n})");
-                }
-            }
-        }
-    }
-
     /// The rank update's path for CPUs without AVX-512 (faer and a mirror), run on any CPU:
     /// the lower triangle to rounding, the upper its exact mirror.
     #[test]
@@ -1015,6 +1167,76 @@ mod tests {
                     let want = p[i + j * h] - 0.37 * s;
                     assert!((q[i + j * h] - want).abs() <= 1e-14 * (1.0 + want.abs()));
                     assert_eq!(q[i + j * h].to_bits(), q[j + i * h].to_bits());
+                }
+            }
+        }
+    }
+
+    /// [`rows_times`] gives its documented order's bits on every path this CPU can run, the
+    /// same bits for a row whether computed alone or with others, and the plain sums to
+    /// rounding.
+    #[test]
+    fn rows_times_follows_its_order_on_every_path() {
+        let mut next = {
+            let mut seed = 9u64;
+            move || {
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (seed >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+            }
+        };
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for (rows, kdim, n) in [
+            (1, 250, 10),
+            (11, 250, 10),
+            (11, 250, 50),
+            (11, 250, 77),
+            (250, 10, 77),
+            (250, 10, 3),
+            (7, 13, 65),
+            (3, 1, 1),
+            (9, 0, 4),
+        ] {
+            for (ct, ck) in [(kdim, 1), (1, rows)] {
+                let c: Vec<f64> = (0..rows * kdim).map(|_| next()).collect();
+                let b: Vec<f64> = (0..kdim * n).map(|_| next()).collect();
+                let out0: Vec<f64> = (0..rows * n).map(|_| next()).collect();
+                for add in [false, true] {
+                    let mut want = out0.clone();
+                    for t in 0..rows {
+                        for o in 0..n {
+                            let s = (0..kdim)
+                                .fold(0.0, |s, k| b[k * n + o].mul_add(c[t * ct + k * ck], s));
+                            let plain: f64 =
+                                (0..kdim).map(|k| b[k * n + o] * c[t * ct + k * ck]).sum();
+                            assert!((s - plain).abs() <= 1e-13 * (1.0 + plain.abs()));
+                            want[t * n + o] = if add { out0[t * n + o] + s } else { s };
+                        }
+                    }
+                    let mut got = out0.clone();
+                    rows_times(&mut got, &c, ct, ck, &b, kdim, n, add);
+                    assert_eq!(bits(&got), bits(&want), "{rows} × {kdim} × {n}, add {add}");
+                    let mut lanes = out0.clone();
+                    rows_times_lanes(&mut lanes, &c, ct, ck, &b, kdim, n, add);
+                    assert_eq!(bits(&lanes), bits(&want), "portable, {rows} × {kdim} × {n}");
+                    #[cfg(target_arch = "x86_64")]
+                    if std::arch::is_x86_feature_detected!("avx2")
+                        && std::arch::is_x86_feature_detected!("fma")
+                    {
+                        let mut v2 = out0.clone();
+                        // SAFETY: the CPU has AVX2 and FMA (checked just above).
+                        unsafe { rows_times_avx2(&mut v2, &c, ct, ck, &b, kdim, n, add) };
+                        assert_eq!(bits(&v2), bits(&want), "AVX2, {rows} × {kdim} × {n}");
+                    }
+                    if ct == kdim && rows > 1 {
+                        // Row by row, as single predictions are computed.
+                        let mut one = out0.clone();
+                        for (t, row) in one.chunks_exact_mut(n).enumerate() {
+                            rows_times(row, &c[t * ct..], ct, ck, &b, kdim, n, add);
+                        }
+                        assert_eq!(bits(&one), bits(&want), "row by row, {rows} × {kdim} × {n}");
+                    }
                 }
             }
         }

@@ -13,9 +13,7 @@ mod rls;
 
 use crate::core::{BabbleRng, Check, InverseModel, Learner, Samples, Valid};
 use crate::error::{Error, Result, check};
-use kernels::{
-    LineMatrix, all_finite, clear_upper_simd_state, hidden_layer, multi_dot, multi_dot_rows,
-};
+use kernels::{LineMatrix, all_finite, clear_upper_simd_state, hidden_layer, rows_times};
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
@@ -129,6 +127,7 @@ impl Check for ElmParams {
 
 /// A trained extreme learning machine; see the [module docs](self).
 #[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(into = "ElmFile", try_from = "ElmFile")]
 pub struct Elm {
     params: ElmParams,
     input_dim: usize,
@@ -136,7 +135,8 @@ pub struct Elm {
     /// H × M, column-major: column m holds every neuron's weight of input m.
     w_inp: Vec<f64>,
     bias: Vec<f64>,
-    /// H × N, column-major: column j is the read-out of output j.
+    /// H × N, row-major: row k holds neuron k's weights of every output (saved column-major,
+    /// as before; see [`ElmFile`]).
     w_out: Vec<f64>,
     /// H × H column-major, symmetric, columns on cache lines. `P = p_scale · p`.
     p: LineMatrix,
@@ -145,8 +145,72 @@ pub struct Elm {
     /// Work buffers of the updates; not part of the model's state, so neither saved nor read
     /// back (a resumed model grows them again in its first episode). Boxed to keep the model
     /// (and the enum of models) small.
-    #[serde(skip)]
     scratch: Box<Scratch>,
+}
+
+/// The saved form of an [`Elm`]: its state with `W_out` column-major (H × N, column j the
+/// read-out of output j), the layout of the files written before the model kept it
+/// row-major, so that saved skills and checkpoints stay readable both ways.
+#[derive(Serialize, Deserialize)]
+struct ElmFile {
+    params: ElmParams,
+    input_dim: usize,
+    output_dim: usize,
+    w_inp: Vec<f64>,
+    bias: Vec<f64>,
+    w_out: Vec<f64>,
+    p: LineMatrix,
+    p_scale: f64,
+    samples_seen: u64,
+}
+
+/// `W` (rows × cols, row-major) as column-major, or back with the two swapped.
+fn transposed(w: &[f64], rows: usize, cols: usize) -> Vec<f64> {
+    (0..cols)
+        .flat_map(|j| (0..rows).map(move |i| w[i * cols + j]))
+        .collect()
+}
+
+impl From<Elm> for ElmFile {
+    fn from(m: Elm) -> ElmFile {
+        ElmFile {
+            w_out: transposed(&m.w_out, m.params.hidden, m.output_dim),
+            params: m.params,
+            input_dim: m.input_dim,
+            output_dim: m.output_dim,
+            w_inp: m.w_inp,
+            bias: m.bias,
+            p: m.p,
+            p_scale: m.p_scale,
+            samples_seen: m.samples_seen,
+        }
+    }
+}
+
+impl TryFrom<ElmFile> for Elm {
+    type Error = String;
+
+    fn try_from(f: ElmFile) -> std::result::Result<Elm, String> {
+        let (h, n) = (f.params.hidden, f.output_dim);
+        if f.w_out.len() != h * n {
+            return Err(format!(
+                "ELM read-out weights: {} values, expected {h} × {n}",
+                f.w_out.len()
+            ));
+        }
+        Ok(Elm {
+            w_out: transposed(&f.w_out, n, h),
+            params: f.params,
+            input_dim: f.input_dim,
+            output_dim: f.output_dim,
+            w_inp: f.w_inp,
+            bias: f.bias,
+            p: f.p,
+            p_scale: f.p_scale,
+            samples_seen: f.samples_seen,
+            scratch: Box::default(),
+        })
+    }
 }
 
 /// The updates' work buffers, kept between episodes so that learning allocates nothing once
@@ -252,7 +316,7 @@ impl Elm {
         }
         for (j, yj) in y1.iter().enumerate() {
             for k in 0..h {
-                elm.w_out[k + j * h] = hv[k] * yj / denom;
+                elm.w_out[k * n + j] = hv[k] * yj / denom;
             }
         }
         Ok(elm)
@@ -285,6 +349,13 @@ impl Elm {
         hidden_layer(out, &self.bias, &self.w_inp, xs);
     }
 
+    /// `y_t = W_outᵀ h_t` for the hidden activations `hs` (K × H, one row per input) into
+    /// `ys` (K × N, row-major).
+    fn read_out_into(&self, hs: &[f64], ys: &mut [f64]) {
+        let h = self.params.hidden;
+        rows_times(ys, hs, h, 1, &self.w_out, h, self.output_dim, false);
+    }
+
     /// `q_k = h_kᵀ P_k h_k` of each sample of the latest [`InverseModel::learn`] call, in order,
     /// with `P_k` as sample k met it (empty before the first call, also after a resume): the
     /// weighted rule removes the share `w q / (λ + w q)` of a sample's error, so
@@ -301,7 +372,7 @@ impl Elm {
         let h = self.params.hidden;
         let hm = &self.scratch.hm;
         if self.params.update == RlsUpdate::Batch && hm.len() == h * samples.len() {
-            multi_dot(&self.w_out, &hm[k * h..(k + 1) * h], y);
+            self.read_out_into(&hm[k * h..(k + 1) * h], y);
         } else {
             self.predict_into(samples.input(k), y);
         }
@@ -327,7 +398,7 @@ impl Elm {
         (0..h)
             .map(|k| {
                 (0..self.output_dim)
-                    .map(|j| self.w_out[k + j * h])
+                    .map(|j| self.w_out[k * self.output_dim + j])
                     .collect()
             })
             .collect()
@@ -372,11 +443,11 @@ impl InverseModel for Elm {
         let mut buf = [0.0; 512];
         if h <= buf.len() {
             self.hidden_into(x, &mut buf[..h]);
-            multi_dot(&self.w_out, &buf[..h], y);
+            self.read_out_into(&buf[..h], y);
         } else {
             with_hidden_buffer(h, |hv| {
                 self.hidden_into(x, hv);
-                multi_dot(&self.w_out, hv, y);
+                self.read_out_into(hv, y);
             });
         }
     }
@@ -392,7 +463,7 @@ impl InverseModel for Elm {
             for (x, hv) in xs.chunks_exact(m).zip(hs.chunks_exact_mut(h)) {
                 self.hidden_into(x, hv);
             }
-            multi_dot_rows(&self.w_out, hs, h, ys);
+            self.read_out_into(hs, ys);
         });
     }
 

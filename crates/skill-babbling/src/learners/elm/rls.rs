@@ -3,12 +3,10 @@
 //! [module docs](super).
 
 use super::kernels::{
-    add_product, dot, multi_dot, scale_sub_columns, symmetric_rank_update, symmetric_times,
+    dot, multi_dot, rows_times, scale_sub_columns, symmetric_rank_update, symmetric_times,
 };
 use super::{Elm, RlsRule, Scratch};
 use crate::core::Samples;
-use faer::linalg::matmul::matmul;
-use faer::{Accum, MatMut, MatRef, Par};
 
 impl Elm {
     /// The per-sample update: u = P̂ h, then rank-one downdates of `P̂` and `W_out`.
@@ -42,15 +40,14 @@ impl Elm {
                 RlsRule::Weighted => (w / (lambda + w * q), 1.0),
                 RlsRule::PaperLiteral => (1.0 / (lambda + q), w),
             };
-            for (j, r) in resid.iter_mut().enumerate() {
-                let col = &self.w_out[j * h..(j + 1) * h];
-                *r = samples.output(s)[j] - dot(col, hv);
+            rows_times(resid, hv, h, 1, &self.w_out, h, n, false);
+            for (r, y) in resid.iter_mut().zip(samples.output(s)) {
+                *r = y - *r;
             }
             // W += ω β (P h) rᵀ with P h = c u.
-            for (j, r) in resid.iter().enumerate() {
-                let f = omega * beta * c * r;
-                for (wk, uk) in self.w_out[j * h..(j + 1) * h].iter_mut().zip(u.iter()) {
-                    *wk += f * uk;
+            for (row, uk) in self.w_out.chunks_exact_mut(n).zip(u.iter()) {
+                for (wkj, r) in row.iter_mut().zip(resid.iter()) {
+                    *wkj += (omega * beta * c * r) * uk;
                 }
             }
             // P_new = (P − β (Ph)(Ph)ᵀ) / λ = (c/λ) (P̂ − s sᵀ) with s = √(β c) u.
@@ -107,19 +104,12 @@ impl Elm {
             self.hidden_into(samples.input(s), col);
         }
         symmetric_times(v, &self.p, hm, r, c);
-        // Residuals of the model before this episode, E = Y − Hᵀ W_0 (R × N, column-major);
+        // Residuals of the model before this episode, E = Y − Hᵀ W_0 (R × N, row-major);
         // row k becomes r_k, the residual sample k meets in the sequential rule.
-        matmul(
-            MatMut::from_column_major_slice_mut(e, r, nout),
-            Accum::Replace,
-            MatRef::from_column_major_slice(hm, h, r).transpose(),
-            MatRef::from_column_major_slice(&self.w_out, h, nout),
-            -1.0,
-            Par::Seq,
-        );
-        for k in 0..r {
-            for (o, y) in samples.output(k).iter().enumerate() {
-                e[k + o * r] += y;
+        rows_times(e, hm, h, 1, &self.w_out, h, nout, false);
+        for (k, ek) in e.chunks_exact_mut(nout).enumerate() {
+            for (ek, y) in ek.iter_mut().zip(samples.output(k)) {
+                *ek = y - *ek;
             }
         }
 
@@ -135,7 +125,7 @@ impl Elm {
             for j in 0..k {
                 gains[j] = lam_j * beta[j] * vh[j];
                 for o in 0..nout {
-                    e[k + o * r] -= step[j] * vh[j] * e[j + o * r];
+                    e[k * nout + o] -= step[j] * vh[j] * e[j * nout + o];
                 }
                 lam_j *= lambda;
             }
@@ -152,12 +142,10 @@ impl Elm {
         }
 
         // W_R = W_0 + V diag(ω β) R.
-        for k in 0..r {
-            for o in 0..nout {
-                e[k + o * r] *= step[k];
-            }
+        for (ek, s) in e.chunks_exact_mut(nout).zip(step.iter()) {
+            ek.iter_mut().for_each(|v| *v *= s);
         }
-        add_product(&mut self.w_out, v, e, h, r, nout);
+        rows_times(&mut self.w_out, v, 1, h, e, r, nout, true);
         // P_R = λ^{-R} (P_0 − Z Zᵀ), Z = V diag(√(λ^k β_k)).
         let mut lam_k = 1.0;
         for (k, vk) in v.chunks_exact_mut(h).enumerate() {
