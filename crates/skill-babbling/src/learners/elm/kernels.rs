@@ -63,8 +63,8 @@ pub(super) fn all_finite(v: &[f64]) -> bool {
 /// matrix `x`: the same bits as [`dot`] per column, several columns at a time.
 ///
 /// A single [`dot`] waits on its additions' latency (with four sums, 62 dependent steps at
-/// H = 250 took 71 ns); eight interleaved ones fill the pipeline. Used for the predictions' read-out and
-/// the RLS recursion's `v_jᵀ h_k`.
+/// H = 250 took 71 ns); eight interleaved ones fill the pipeline. Used for the batch RLS
+/// update's `G = Uᵀ H`.
 pub(super) fn multi_dot(x: &[f64], y: &[f64], out: &mut [f64]) {
     multi_dot_rows(x, y, y.len(), out)
 }
@@ -149,49 +149,6 @@ fn dots<const K: usize>(x: &[f64], y: &[f64], out: &mut [f64]) {
     for ((o, a), col) in out.iter_mut().zip(&acc).zip(&cols) {
         let tail: f64 = col[body..].iter().zip(&y[body..]).map(|(x, y)| x * y).sum();
         *o = combine(a) + tail;
-    }
-}
-
-/// `v ← v · scale − Σ_j f_j x_j` for the columns `x_j` of the column-major
-/// `len(v) × f.len()` matrix `x`, element by element in the order written (multiply, then
-/// one subtraction of `f_j x_j` per column in ascending `j`): the bits of a scaling followed by
-/// one axpy per column, in one pass and with the CPU's widest vectors.
-pub(super) fn scale_sub_columns(v: &mut [f64], scale: f64, x: &[f64], f: &[f64]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU supports AVX-512F, checked just above.
-            return unsafe { scale_sub_avx512(v, scale, x, f) };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2, checked just above.
-            return unsafe { scale_sub_avx2(v, scale, x, f) };
-        }
-    }
-    scale_sub_loop(v, scale, x, f)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-fn scale_sub_avx512(v: &mut [f64], scale: f64, x: &[f64], f: &[f64]) {
-    scale_sub_loop(v, scale, x, f)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn scale_sub_avx2(v: &mut [f64], scale: f64, x: &[f64], f: &[f64]) {
-    scale_sub_loop(v, scale, x, f)
-}
-
-#[inline(always)]
-fn scale_sub_loop(v: &mut [f64], scale: f64, x: &[f64], f: &[f64]) {
-    let n = v.len();
-    assert_eq!(x.len(), n * f.len());
-    // Whole columns: `v` (H values) stays in the first-level cache, and blocks of rows made the
-    // loop overhead the larger cost.
-    v.iter_mut().for_each(|a| *a *= scale);
-    for (xj, fj) in x.chunks_exact(n).zip(f) {
-        v.iter_mut().zip(xj).for_each(|(a, xv)| *a -= fj * xv);
     }
 }
 
@@ -561,6 +518,30 @@ fn rows_times_lanes(
     }
 }
 
+/// `Z = A X` for the column-major m × k matrix `A` and k × n matrix `X` (`Z` m × n,
+/// column-major): the batch RLS update's `Z = U T D` (k = n = R).
+///
+/// Every entry is a chain of fused multiply-adds in ascending `k`, with AVX-512 in the kernel
+/// of [`symmetric_times`] (faer's setup and packing outweigh 25 000 multiply-adds), elsewhere
+/// with faer.
+pub(super) fn times(z: &mut [f64], a: &[f64], x: &[f64], m: usize, k: usize, n: usize) {
+    assert!(z.len() == m * n && a.len() == m * k && x.len() == k * n);
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the CPU supports AVX-512F (checked just above) and the slices have the
+        // lengths the kernel reads and writes (asserted above).
+        return unsafe { avx512::product(z, a, m, x, m, k, n, 1.0, false) };
+    }
+    matmul(
+        MatMut::from_column_major_slice_mut(z, m, n),
+        Accum::Replace,
+        MatRef::from_column_major_slice(a, m, k),
+        MatRef::from_column_major_slice(x, k, n),
+        1.0,
+        Par::Seq,
+    );
+}
+
 /// `P ← P + α Z Zᵀ` for the symmetric H × H matrix `P` and the H × R matrix `Z` (column-major):
 /// the lower triangle is computed, the upper one is its mirror, so `P` stays exactly
 /// symmetric whatever the rounding.
@@ -769,27 +750,32 @@ mod avx512 {
                 let left = rows - t0;
                 // SAFETY: rows t0.. and outputs o0.. exist; the caller guarantees the rest.
                 let done = unsafe {
+                    // Groups of T rows while at least T are left; then, for one or two
+                    // vectors of outputs, groups of 4 (their 4 · V sums still fill the
+                    // pipeline, and a group of 8 for the last 3 of 11 rows did twice the
+                    // work); then single rows.
                     macro_rules! call {
                         ($v:literal, $t:literal) => {{
-                            if left > 1 {
-                                rows_block::<$v, $t>(
-                                    op,
-                                    cp,
-                                    ct,
-                                    ck,
-                                    bp,
-                                    kdim,
-                                    n,
-                                    o0,
-                                    t0,
-                                    left.min($t),
-                                    add,
-                                );
-                                left.min($t)
+                            let g = if left >= $t || ($v > 2 && left > 1) {
+                                $t
+                            } else if left > 1 {
+                                4
                             } else {
-                                rows_block::<$v, 1>(op, cp, ct, ck, bp, kdim, n, o0, t0, 1, add);
                                 1
+                            };
+                            let count = left.min(g);
+                            match g {
+                                1 => {
+                                    rows_block::<$v, 1>(op, cp, ct, ck, bp, kdim, n, o0, t0, 1, add)
+                                }
+                                4 if $t != 4 => rows_block::<$v, 4>(
+                                    op, cp, ct, ck, bp, kdim, n, o0, t0, count, add,
+                                ),
+                                _ => rows_block::<$v, $t>(
+                                    op, cp, ct, ck, bp, kdim, n, o0, t0, count, add,
+                                ),
                             }
+                            count
                         }};
                     }
                     match vb {

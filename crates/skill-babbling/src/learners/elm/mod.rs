@@ -231,6 +231,14 @@ struct Scratch {
     dots: Vec<f64>,
     /// R: one step's `λ^{-(k-j)} β_j v_jᵀ h_k`.
     gains: Vec<f64>,
+    /// R × R, column-major: `G = Uᵀ H` (`G_ik = u_iᵀ h_k`, upper triangle), then `T diag(ω β)`.
+    g: Vec<f64>,
+    /// R × R, column-major, upper triangular: `v_k = Σ_i T_ik u_i`; then scaled by columns.
+    t: Vec<f64>,
+    /// R × N, row-major: `T diag(ω β) E`, the read-out step's coefficients of `U`.
+    m: Vec<f64>,
+    /// H × R, column-major: `Z = U T diag(√(λ^k β_k))`.
+    z: Vec<f64>,
     /// H: one sample's hidden activations (sequential rule).
     hv: Vec<f64>,
     /// H: `P̂ h` (sequential rule).

@@ -2,9 +2,7 @@
 //! per sample or for all samples of an episode at once. `P` is stored as `c · P̂`; see the
 //! [module docs](super).
 
-use super::kernels::{
-    dot, multi_dot, rows_times, scale_sub_columns, symmetric_rank_update, symmetric_times,
-};
+use super::kernels::{dot, multi_dot, rows_times, symmetric_rank_update, symmetric_times, times};
 use super::{Elm, RlsRule, Scratch};
 use crate::core::Samples;
 
@@ -69,9 +67,13 @@ impl Elm {
     /// All samples of an episode at once, equal to the sequential rule up to rounding.
     ///
     /// With `v_k = P_k h_k`, `P_k = λ^{-k} P_0 − Σ_{j<k} λ^{-(k-j)} β_j v_j v_jᵀ`, so every `v_k`
-    /// follows from `U = P_0 H` and the earlier `v_j`: `P` is read by one product and written
-    /// by one symmetric rank-R downdate (of one triangle, mirrored), and the recursion costs
-    /// only O(R² H). Nothing is allocated once the work buffers have their sizes.
+    /// is a combination `Σ_i T_ik u_i` of the columns of `U = P_0 H`: the recursion runs on
+    /// the R × R coefficients `T` and the products `G = Uᵀ H` (`v_jᵀ h_k = Σ_i T_ij G_ik`),
+    /// O(R³), and `H`-long vectors are touched only by `U`, `G`, `Z = U T D` and the read-out
+    /// step `W += U (T diag(ω β) E)`. `P` is read by one product and written by one symmetric
+    /// rank-R downdate (of one triangle, mirrored). Nothing is allocated once the work buffers
+    /// have their sizes. (The same recursion on the H-long vectors `v_k` themselves, R(R−1)/2
+    /// dot products and as many vector updates, took about 3.6 µs of a 10-joint episode.)
     pub(super) fn learn_batch(&mut self, samples: &Samples) {
         let (h, nout, r) = (self.params.hidden, self.output_dim, samples.len());
         let lambda = self.params.forgetting;
@@ -80,30 +82,38 @@ impl Elm {
         let mut scratch = std::mem::take(&mut *self.scratch);
         let Scratch {
             hm,
-            v,
+            v: u,
             e,
             beta,
             step,
             dots,
             gains,
+            g,
+            t,
+            m,
+            z,
             leverage,
             ..
         } = &mut scratch;
         leverage.clear();
         // Every buffer is overwritten before it is read, so stale values do not matter.
         hm.resize(h * r, 0.0);
-        v.resize(h * r, 0.0);
+        u.resize(h * r, 0.0);
+        z.resize(h * r, 0.0);
         e.resize(r * nout, 0.0);
+        m.resize(r * nout, 0.0);
+        g.resize(r * r, 0.0);
+        t.resize(r * r, 0.0);
         beta.resize(r, 0.0);
         step.resize(r, 0.0); // ω_k β_k: the read-out step of sample k
         dots.resize(r, 0.0);
         gains.resize(r, 0.0);
 
-        // Column-major H × R buffers: hidden activations and, in place of U, the vectors v_k.
+        // Column-major H × R buffers: hidden activations and U = P_0 H.
         for (s, col) in hm.chunks_exact_mut(h).enumerate() {
             self.hidden_into(samples.input(s), col);
         }
-        symmetric_times(v, &self.p, hm, r, c);
+        symmetric_times(u, &self.p, hm, r, c);
         // Residuals of the model before this episode, E = Y − Hᵀ W_0 (R × N, row-major);
         // row k becomes r_k, the residual sample k meets in the sequential rule.
         rows_times(e, hm, h, 1, &self.w_out, h, nout, false);
@@ -112,26 +122,36 @@ impl Elm {
                 *ek = y - *ek;
             }
         }
+        // Only G's upper triangle (i ≤ k) is used; G is symmetric up to rounding anyway
+        // (G = c Hᵀ P̂ H).
+        for k in 0..r {
+            multi_dot(
+                &u[..(k + 1) * h],
+                &hm[k * h..(k + 1) * h],
+                &mut g[k * r..k * r + k + 1],
+            );
+        }
 
+        t.fill(0.0);
         let mut inv_lam = 1.0; // λ^{-k}
         for k in 0..r {
-            let (done, rest) = v.split_at_mut(k * h);
-            let vk = &mut rest[..h];
-            let hk = &hm[k * h..(k + 1) * h];
             // v_jᵀ h_k for every earlier j, then v_k = λ^{-k} u_k − Σ_j λ^{-(k-j)} β_j (v_jᵀ h_k) v_j.
-            let vh = &mut dots[..k];
-            multi_dot(done, hk, vh);
+            for j in 0..k {
+                dots[j] = (0..=j).map(|i| t[i + j * r] * g[i + k * r]).sum();
+            }
             let mut lam_j = inv_lam; // λ^{-(k-j)}, from j = 0
             for j in 0..k {
-                gains[j] = lam_j * beta[j] * vh[j];
+                gains[j] = lam_j * beta[j] * dots[j];
                 for o in 0..nout {
-                    e[k * nout + o] -= step[j] * vh[j] * e[j * nout + o];
+                    e[k * nout + o] -= step[j] * dots[j] * e[j * nout + o];
                 }
                 lam_j *= lambda;
             }
-            // For k = 0 the scale is λ^0 = 1, which changes no bit.
-            scale_sub_columns(vk, inv_lam, done, &gains[..k]);
-            let q = dot(hk, vk);
+            for i in 0..k {
+                t[i + k * r] = -(i..k).map(|j| gains[j] * t[i + j * r]).sum::<f64>();
+            }
+            t[k + k * r] = inv_lam;
+            let q: f64 = (0..=k).map(|i| t[i + k * r] * g[i + k * r]).sum();
             leverage.push(q);
             let w = samples.weight(k);
             (beta[k], step[k]) = match self.params.rule {
@@ -141,19 +161,23 @@ impl Elm {
             inv_lam /= lambda;
         }
 
-        // W_R = W_0 + V diag(ω β) R.
-        for (ek, s) in e.chunks_exact_mut(nout).zip(step.iter()) {
-            ek.iter_mut().for_each(|v| *v *= s);
+        // W_R = W_0 + V diag(ω β) E = W_0 + U (T diag(ω β) E); G's buffer takes T diag(ω β).
+        for k in 0..r {
+            for i in 0..r {
+                g[i + k * r] = t[i + k * r] * step[k];
+            }
         }
-        rows_times(&mut self.w_out, v, 1, h, e, r, nout, true);
-        // P_R = λ^{-R} (P_0 − Z Zᵀ), Z = V diag(√(λ^k β_k)).
+        rows_times(m, g, 1, r, e, r, nout, false);
+        rows_times(&mut self.w_out, u, 1, h, m, r, nout, true);
+        // P_R = λ^{-R} (P_0 − Z Zᵀ), Z = V diag(√(λ^k β_k)) = U T diag(√(λ^k β_k)).
         let mut lam_k = 1.0;
-        for (k, vk) in v.chunks_exact_mut(h).enumerate() {
+        for k in 0..r {
             let f = (beta[k] * lam_k).sqrt();
-            scale_sub_columns(vk, f, &[], &[]);
+            t[k * r..(k + 1) * r].iter_mut().for_each(|v| *v *= f);
             lam_k *= lambda;
         }
-        symmetric_rank_update(&mut self.p, v, r, -1.0 / c);
+        times(z, u, t, h, r, r);
+        symmetric_rank_update(&mut self.p, z, r, -1.0 / c);
         self.p_scale = c * inv_lam;
         *self.scratch = scratch;
         self.renormalise();
