@@ -84,6 +84,7 @@ impl Learner for Valid<LlmParams> {
 
 /// A trained locally linear model; see the [module docs](self).
 #[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(from = "LlmState")]
 pub struct Llm {
     params: LlmParams,
     input_dim: usize,
@@ -99,6 +100,51 @@ pub struct Llm {
     /// hybrid's residual ([`Llm::with_cutoff`]).
     #[serde(default = "negligible", skip_serializing_if = "is_negligible")]
     cutoff: f64,
+    /// M × L, by dimension: lane i holds every centre's coordinate i, so that the scan for
+    /// the distances runs along the centres (derived from `centres`, not saved).
+    #[serde(skip)]
+    lanes: Vec<Vec<f64>>,
+    /// Whether every slope and offset is finite, kept up to date by the writes of `learn`
+    /// (a non-finite value never becomes finite again under `+=`), so that
+    /// [`InverseModel::is_finite`] costs nothing after each episode instead of a pass over
+    /// all L (N M + N) values (2 µs of the hybrid's 107 µs per 10-joint episode).
+    #[serde(skip)]
+    finite: bool,
+}
+
+/// The saved form of an [`Llm`]: its fields without what is derived from them.
+#[derive(Deserialize)]
+struct LlmState {
+    params: LlmParams,
+    input_dim: usize,
+    output_dim: usize,
+    centres: Vec<f64>,
+    slopes: Vec<f64>,
+    offsets: Vec<f64>,
+    #[serde(default = "negligible")]
+    cutoff: f64,
+}
+
+impl From<LlmState> for Llm {
+    /// Derives the lanes and the finiteness flag (`check` then tests the shapes).
+    fn from(s: LlmState) -> Self {
+        let m = s.input_dim;
+        let lanes = (0..m)
+            .map(|i| s.centres.iter().skip(i).step_by(m).copied().collect())
+            .collect();
+        let finite = s.offsets.iter().chain(&s.slopes).all(|v| v.is_finite());
+        Llm {
+            params: s.params,
+            input_dim: m,
+            output_dim: s.output_dim,
+            centres: s.centres,
+            slopes: s.slopes,
+            offsets: s.offsets,
+            cutoff: s.cutoff,
+            lanes,
+            finite,
+        }
+    }
 }
 
 fn negligible() -> f64 {
@@ -127,6 +173,8 @@ impl Llm {
             slopes: vec![0.0; n * m],
             offsets: y1.to_vec(),
             cutoff: NEGLIGIBLE,
+            lanes: x1.iter().map(|&v| vec![v]).collect(),
+            finite: true,
         })
     }
 
@@ -165,7 +213,8 @@ impl Llm {
         &self.centres[l * self.input_dim..(l + 1) * self.input_dim]
     }
 
-    /// `|x − p_l|²`, unscaled.
+    /// `|x − p_l|²`, unscaled: the reference for [`Llm::sq_distances`].
+    #[cfg(test)]
     fn sq_distance(&self, l: usize, x: &[f64]) -> f64 {
         self.centre(l)
             .iter()
@@ -175,6 +224,7 @@ impl Llm {
     }
 
     /// Index and squared distance of the centre nearest to `x` (the first one on ties).
+    #[cfg(test)]
     fn nearest(&self, x: &[f64]) -> (usize, f64) {
         let mut best = (0, f64::INFINITY);
         for l in 0..self.centres() {
@@ -184,6 +234,81 @@ impl Llm {
             }
         }
         best
+    }
+
+    /// `|x − p_l|²` of every centre into `s`, summed over the dimensions in order (the bits of
+    /// [`Llm::sq_distance`]), one dimension at a time along the lanes: the loop over the
+    /// centres vectorises where the one over a centre's M = 2 coordinates could not.
+    fn sq_distances(&self, x: &[f64], s: &mut Vec<f64>) {
+        s.clear();
+        s.resize(self.centres(), 0.0);
+        for (lane, &v) in self.lanes.iter().zip(x) {
+            for (sl, p) in s.iter_mut().zip(lane) {
+                let d = v - p;
+                *sl += d * d;
+            }
+        }
+    }
+
+    /// From the unscaled distances `scan.s`: the centres that may lie within the cutoff, with
+    /// their exact `x̂_l` and `|x̂_l|²` (computed as by [`Llm::scaled_offset`]); returns
+    /// `min_k |x̂_k|²`.
+    ///
+    /// `|x̂_l|²` is `|x − p_l|²/d²` up to a relative rounding error of about (M + 3)·2⁻⁵³ (and
+    /// an absolute one from underflow far below 10⁻³⁰⁰), so the bound below, a relative margin
+    /// of 10⁻⁸ and an absolute one of 10⁻³⁰⁰, keeps every centre within the cutoff of the
+    /// nearest; the exact values then select them as a scan of the exact `|x̂_l|²` of all
+    /// centres would, bit for bit. Where the bound is not finite (far from every centre, or a
+    /// non-finite input) every centre is a candidate. Dividing by d only for the candidates
+    /// saves most of the divisions: 20 to 30 of the 130 centres of the hybrid's residual on
+    /// the 10-joint arm lie within its cutoff 4.
+    fn candidates(&self, x: &[f64], s_min: f64, scan: &mut Scan) -> f64 {
+        let (m, d) = (self.input_dim, self.params.radius);
+        let Scan { s, cand, q, xh } = scan;
+        let bound = (s_min + self.cutoff * d * d) * (1.0 + 1e-8) + 1e-300;
+        cand.clear();
+        if bound.is_finite() {
+            // Eight centres' comparisons at a time into a bit mask, then the few set bits: a
+            // filter's branch per centre mispredicted for the 8 of 130 centres that pass
+            // (330 ns per scan, 7 µs per 10-joint episode).
+            let chunks = s.chunks_exact(8);
+            let tail = chunks.len() * 8;
+            for (c, v) in chunks.enumerate() {
+                let mut mask = v
+                    .iter()
+                    .enumerate()
+                    .fold(0u32, |acc, (i, &v)| acc | (u32::from(v <= bound) << i));
+                while mask != 0 {
+                    cand.push(c * 8 + mask.trailing_zeros() as usize);
+                    mask &= mask - 1;
+                }
+            }
+            cand.extend((tail..s.len()).filter(|&l| s[l] <= bound));
+        } else {
+            cand.extend(0..s.len());
+        }
+        q.clear();
+        xh.resize(cand.len() * m, 0.0);
+        for (&l, o) in cand.iter().zip(xh.chunks_exact_mut(m)) {
+            q.push(self.scaled_offset(l, x, o));
+        }
+        q.iter().copied().fold(f64::INFINITY, f64::min)
+    }
+
+    /// The blend `y(x)` from a scan filled by [`Llm::candidates`] at `x`.
+    fn blend(&self, scan: &Scan, q_min: f64, y: &mut [f64]) {
+        let m = self.input_dim;
+        y.iter_mut().for_each(|v| *v = 0.0);
+        let mut norm = 0.0;
+        for ((&l, &q), xh) in scan.cand.iter().zip(&scan.q).zip(scan.xh.chunks_exact(m)) {
+            // Relative to the nearest centre (whose factor is 1), so the sum is at least 1.
+            let r = relative_responsibility(q_min, q, self.cutoff);
+            if r > 0.0 {
+                norm += r;
+                self.add_local(l, xh, r, y);
+            }
+        }
+        y.iter_mut().for_each(|v| *v /= norm);
     }
 
     /// Writes `x̂_l = (x − p_l)/d` into `xh` and returns `|x̂_l|²`.
@@ -213,20 +338,41 @@ impl Llm {
     }
 
     /// Adds the centre `p = x` with `b = y(x)` and the nearest centre's `W` if no centre lies
-    /// within the radius of `x`; returns whether it did.
-    fn insert_if_far(&mut self, x: &[f64]) -> bool {
-        let (near, q) = self.nearest(x);
+    /// within the radius of `x`; returns whether it did. `scan.s` holds the distances to `x`
+    /// (the new centre's 0 included afterwards) and `s_min` their [`min_of`]; the scan's other
+    /// buffers are overwritten.
+    fn insert_if_far(&mut self, x: &[f64], s_min: f64, scan: &mut Scan, b: &mut Vec<f64>) -> bool {
         let d = self.params.radius;
-        if q <= d * d {
+        if s_min <= d * d {
             return false;
         }
+        // The first centre at the smallest distance, as a scan for the nearest finds it.
+        let near = scan.s.iter().position(|&v| v == s_min).unwrap_or(0);
         let (m, n) = (self.input_dim, self.output_dim);
-        let b = self.predict(x);
+        b.resize(n, 0.0);
+        let q_min = self.candidates(x, s_min, scan);
+        self.blend(scan, q_min, b);
+        self.finite &= b.iter().all(|v| v.is_finite());
         self.centres.extend_from_slice(x);
+        self.lanes
+            .iter_mut()
+            .zip(x)
+            .for_each(|(lane, &v)| lane.push(v));
         self.slopes
             .extend_from_within(near * n * m..(near + 1) * n * m);
-        self.offsets.extend_from_slice(&b);
+        self.offsets.extend_from_slice(b);
+        // |x − x|² = 0 exactly.
+        scan.s.push(0.0);
         true
+    }
+
+    /// [`Llm::insert_if_far`] on its own, for tests.
+    #[cfg(test)]
+    fn insert(&mut self, x: &[f64]) -> bool {
+        let mut sc = Scratch::default();
+        self.sq_distances(x, &mut sc.scan.s);
+        let s_min = min_of(&sc.scan.s);
+        self.insert_if_far(x, s_min, &mut sc.scan, &mut sc.e)
     }
 
     /// Learns one sample: a centre where needed, then the capped gradient step of the module docs.
@@ -235,31 +381,30 @@ impl Llm {
         if !(w > 0.0 && w.is_finite()) || x.iter().chain(y).any(|v| !v.is_finite()) {
             return;
         }
-        self.insert_if_far(x);
-        let (m, n, l_count) = (self.input_dim, self.output_dim, self.centres());
         let Scratch {
-            xh,
-            q,
+            scan,
             active,
             psi,
             e,
         } = scratch;
-        xh.resize(l_count * m, 0.0);
-        q.clear();
-        for l in 0..l_count {
-            let ql = self.scaled_offset(l, x, &mut xh[l * m..(l + 1) * m]);
-            q.push(ql);
+        self.sq_distances(x, &mut scan.s);
+        let mut s_min = min_of(&scan.s);
+        if self.insert_if_far(x, s_min, scan, e) {
+            // The new centre's distance, 0, is the smallest.
+            s_min = 0.0;
         }
-        let q_min = q.iter().copied().fold(f64::INFINITY, f64::min);
-        // Only the centres within the cutoff have a responsibility; the sums below skip the
+        let (m, n) = (self.input_dim, self.output_dim);
+        let q_min = self.candidates(x, s_min, scan);
+        let Scan { cand, q, xh, .. } = scan;
+        // Only the candidates within the cutoff have a responsibility; the sums below skip the
         // others, whose terms are exact zeros, so the result has the same bits as sums over
-        // all centres, in fewer passes over them.
+        // all centres, in fewer passes over them. `active` holds positions in `cand`.
         active.clear();
         psi.clear();
-        for (l, &ql) in q.iter().enumerate() {
-            let r = relative_responsibility(q_min, ql, self.cutoff);
+        for (k, &qk) in q.iter().enumerate() {
+            let r = relative_responsibility(q_min, qk, self.cutoff);
             if r > 0.0 {
-                active.push(l);
+                active.push(k);
                 psi.push(r);
             }
         }
@@ -269,9 +414,9 @@ impl Llm {
         // e = y_n − y(x_n), with the responsibilities just computed.
         e.clear();
         e.resize(n, 0.0);
-        for (&l, &p) in active.iter().zip(psi.iter()) {
+        for (&k, &p) in active.iter().zip(psi.iter()) {
             if p > 0.0 {
-                self.add_local(l, &xh[l * m..(l + 1) * m], p, e);
+                self.add_local(cand[k], &xh[k * m..(k + 1) * m], p, e);
             }
         }
         e.iter_mut().zip(y).for_each(|(ej, yj)| *ej = yj - *ej);
@@ -279,27 +424,50 @@ impl Llm {
         let s: f64 = active
             .iter()
             .zip(psi.iter())
-            .map(|(&l, p)| p * p * (1.0 + q[l]))
+            .map(|(&k, p)| p * p * (1.0 + q[k]))
             .sum();
         let alpha = (self.params.learning_rate * w).min(1.0 / s);
-        for (&l, &p) in active.iter().zip(psi.iter()) {
+        let mut finite = true;
+        for (&k, &p) in active.iter().zip(psi.iter()) {
             if p <= 0.0 {
                 continue;
             }
+            let l = cand[k];
             let f = alpha * p;
-            let xl = &xh[l * m..(l + 1) * m];
+            let xl = &xh[k * m..(k + 1) * m];
             let wl = &mut self.slopes[l * n * m..(l + 1) * n * m];
             let bl = &mut self.offsets[l * n..(l + 1) * n];
             for j in 0..n {
                 let fe = f * e[j];
                 bl[j] += fe;
-                wl[j * m..(j + 1) * m]
-                    .iter_mut()
-                    .zip(xl)
-                    .for_each(|(a, v)| *a += fe * v);
+                finite &= bl[j].is_finite();
+                for (a, v) in wl[j * m..(j + 1) * m].iter_mut().zip(xl) {
+                    *a += fe * v;
+                    finite &= a.is_finite();
+                }
+            }
+        }
+        self.finite &= finite;
+    }
+}
+
+/// The smallest of `s` that is not NaN, or ∞: `fold(∞, f64::min)`, in four running minima
+/// (the minimum does not depend on the order) so that the loop vectorises.
+fn min_of(s: &[f64]) -> f64 {
+    let mut acc = [f64::INFINITY; 4];
+    let chunks = s.chunks_exact(4);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for (a, &v) in acc.iter_mut().zip(c) {
+            if v < *a {
+                *a = v;
             }
         }
     }
+    rest.iter()
+        .chain(&acc)
+        .copied()
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// Beyond this `|x̂_l|² − min_k |x̂_k|²` the LLM takes a centre's responsibility as 0.
@@ -320,19 +488,36 @@ fn relative_responsibility(q_min: f64, q: f64, cutoff: f64) -> f64 {
     }
 }
 
-/// Buffers of one `learn` call, reused across its samples.
+/// Buffers of a scan over the centres for one input.
+#[derive(Default)]
+struct Scan {
+    /// `|x − p_l|²` of every centre.
+    s: Vec<f64>,
+    /// The centres that may lie within the cutoff, ascending.
+    cand: Vec<usize>,
+    /// Their `|x̂_l|²`.
+    q: Vec<f64>,
+    /// Their scaled offsets `x̂_l`, one row of M each.
+    xh: Vec<f64>,
+}
+
+/// Buffers of `learn`, reused across its samples.
 #[derive(Default)]
 struct Scratch {
-    /// L × M scaled offsets `x̂_l`.
-    xh: Vec<f64>,
-    /// `|x̂_l|²`.
-    q: Vec<f64>,
-    /// The centres with a responsibility above 0, ascending.
+    scan: Scan,
+    /// The positions in `scan.cand` of the centres with a responsibility above 0, ascending.
     active: Vec<usize>,
     /// Their normalised responsibilities ψ_l, in the order of `active`.
     psi: Vec<f64>,
-    /// Output-sized: the prediction, then the error.
+    /// Output-sized: the prediction, then the error (also the new centre's offset).
     e: Vec<f64>,
+}
+
+thread_local! {
+    /// The buffers of predictions and of `learn`, one set per thread, so that neither
+    /// allocates once they have grown (`&self` cannot reach a model's own buffers, and a
+    /// model, its clones and its saved form then carry no work state).
+    static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::new(Scratch::default());
 }
 
 impl InverseModel for Llm {
@@ -341,10 +526,7 @@ impl InverseModel for Llm {
     }
 
     fn is_finite(&self) -> bool {
-        self.offsets
-            .iter()
-            .chain(&self.slopes)
-            .all(|v| v.is_finite())
+        self.finite
     }
 
     fn check(&self) -> Result<()> {
@@ -374,58 +556,26 @@ impl InverseModel for Llm {
     }
 
     /// One scan over the centres for their distances (kept in a buffer per thread), then the
-    /// blend of those within the cutoff; prediction allocates nothing for inputs of up to 16
-    /// dimensions once a thread's buffer has grown.
+    /// blend of those within the cutoff; prediction allocates nothing once a thread's buffers
+    /// have grown.
     ///
     /// The output is finite for finite `x` as long as the scaled distances `|x − p_l|/d` stay
     /// representable when squared (below about 10^154); beyond, the linear extrapolation itself
     /// would overflow.
     fn predict_into(&self, x: &[f64], y: &mut [f64]) {
-        let mut buf = [0.0; 16];
-        let mut heap;
-        let xh: &mut [f64] = if self.input_dim <= buf.len() {
-            &mut buf[..self.input_dim]
-        } else {
-            heap = vec![0.0; self.input_dim];
-            &mut heap
-        };
-        // One buffer of the |x̂_l|² per thread, so that the blend recomputes the offsets of only
-        // the centres within the cutoff (`&self` cannot reach the learner's own buffers).
-        thread_local! {
-            static SQ: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
-        }
-        y.iter_mut().for_each(|v| *v = 0.0);
-        let mut norm = 0.0;
-        SQ.with_borrow_mut(|sq| {
-            sq.clear();
-            // The same expression as in the blend below, so that the nearest centre's factor
-            // is exactly 1 and no other exceeds it (distances computed another way differ by
-            // rounding, which at |x̂|² ~ 10^200 is itself a huge exponent).
-            sq.extend((0..self.centres()).map(|l| self.scaled_offset(l, x, xh)));
-            let q_min = sq.iter().copied().fold(f64::INFINITY, f64::min);
-            for (l, &q) in sq.iter().enumerate() {
-                // Relative to the nearest centre (whose factor is 1), so the sum is at least 1.
-                let r = relative_responsibility(q_min, q, self.cutoff);
-                if r > 0.0 {
-                    self.scaled_offset(l, x, xh);
-                    norm += r;
-                    self.add_local(l, xh, r, y);
-                }
-            }
+        SCRATCH.with_borrow_mut(|sc| {
+            self.sq_distances(x, &mut sc.scan.s);
+            let q_min = self.candidates(x, min_of(&sc.scan.s), &mut sc.scan);
+            self.blend(&sc.scan, q_min, y);
         });
-        y.iter_mut().for_each(|v| *v /= norm);
     }
 
     fn learn(&mut self, samples: &Samples) {
-        let mut scratch = Scratch::default();
-        for i in 0..samples.len() {
-            self.learn_one(
-                samples.input(i),
-                samples.output(i),
-                samples.weight(i),
-                &mut scratch,
-            );
-        }
+        SCRATCH.with_borrow_mut(|sc| {
+            for i in 0..samples.len() {
+                self.learn_one(samples.input(i), samples.output(i), samples.weight(i), sc);
+            }
+        });
     }
 }
 
@@ -464,6 +614,159 @@ mod tests {
         model
     }
 
+    /// The prediction from the exact `|x̂_l|²` of every centre, without the candidate filter:
+    /// the reference that [`Llm::predict_into`] must match bit for bit.
+    fn reference_predict(model: &Llm, x: &[f64]) -> Vec<f64> {
+        let mut xh = vec![0.0; model.input_dim];
+        let sq: Vec<f64> = (0..model.centres())
+            .map(|l| model.scaled_offset(l, x, &mut xh))
+            .collect();
+        let q_min = sq.iter().copied().fold(f64::INFINITY, f64::min);
+        let mut y = vec![0.0; model.output_dim];
+        let mut norm = 0.0;
+        for (l, &q) in sq.iter().enumerate() {
+            let r = relative_responsibility(q_min, q, model.cutoff);
+            if r > 0.0 {
+                model.scaled_offset(l, x, &mut xh);
+                norm += r;
+                model.add_local(l, &xh, r, &mut y);
+            }
+        }
+        y.iter_mut().for_each(|v| *v /= norm);
+        y
+    }
+
+    /// The learning rule over every centre, without the candidate filter: the reference for
+    /// [`Llm::learn_one`].
+    fn reference_learn_one(model: &mut Llm, x: &[f64], y: &[f64], w: f64) {
+        let (m, n) = (model.input_dim, model.output_dim);
+        let (near, q) = model.nearest(x);
+        let d = model.params.radius;
+        if q > d * d {
+            let b = reference_predict(model, x);
+            model.centres.extend_from_slice(x);
+            model.lanes.iter_mut().zip(x).for_each(|(l, &v)| l.push(v));
+            model
+                .slopes
+                .extend_from_within(near * n * m..(near + 1) * n * m);
+            model.offsets.extend_from_slice(&b);
+        }
+        let l_count = model.centres();
+        let mut xh = vec![0.0; l_count * m];
+        let q: Vec<f64> = (0..l_count)
+            .map(|l| model.scaled_offset(l, x, &mut xh[l * m..(l + 1) * m]))
+            .collect();
+        let q_min = q.iter().copied().fold(f64::INFINITY, f64::min);
+        let (mut active, mut psi) = (Vec::new(), Vec::new());
+        for (l, &ql) in q.iter().enumerate() {
+            let r = relative_responsibility(q_min, ql, model.cutoff);
+            if r > 0.0 {
+                active.push(l);
+                psi.push(r);
+            }
+        }
+        let norm: f64 = psi.iter().sum();
+        psi.iter_mut().for_each(|p| *p /= norm);
+        let mut e = vec![0.0; n];
+        for (&l, &p) in active.iter().zip(&psi) {
+            model.add_local(l, &xh[l * m..(l + 1) * m], p, &mut e);
+        }
+        e.iter_mut().zip(y).for_each(|(ej, yj)| *ej = yj - *ej);
+        let s: f64 = active
+            .iter()
+            .zip(&psi)
+            .map(|(&l, p)| p * p * (1.0 + q[l]))
+            .sum();
+        let alpha = (model.params.learning_rate * w).min(1.0 / s);
+        for (&l, &p) in active.iter().zip(&psi) {
+            let f = alpha * p;
+            for j in 0..n {
+                let fe = f * e[j];
+                model.offsets[l * n + j] += fe;
+                for i in 0..m {
+                    model.slopes[l * n * m + j * m + i] += fe * xh[l * m + i];
+                }
+            }
+        }
+    }
+
+    fn same_bits(a: &[f64], b: &[f64]) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(u, v)| u.to_bits() == v.to_bits())
+    }
+
+    #[test]
+    fn filtered_scan_has_the_bits_of_the_full_one() {
+        let p = LlmParams::default().check().unwrap();
+        let mut rng = BabbleRng::seed_from_u64(11);
+        for cutoff in [1.0, 4.0, NEGLIGIBLE] {
+            let mut fast =
+                Llm::with_cutoff(p.clone(), &[0.0, 0.0], &[0.0, 1.0, -1.0], cutoff).unwrap();
+            let mut slow = fast.clone();
+            for k in 0..400 {
+                let x: [f64; 2] = [rng.random_range(-0.5..0.5), rng.random_range(-0.5..0.5)];
+                let y = [x[0] + x[1], (4.0 * x[0]).sin(), x[1] * x[1]];
+                let w = rng.random_range(0.1..1.5);
+                fast.learn(&one(&x, &y, w));
+                reference_learn_one(&mut slow, &x, &y, w);
+                assert_eq!(fast.centres(), slow.centres(), "sample {k}");
+                assert!(same_bits(&fast.slopes, &slow.slopes), "sample {k}");
+                assert!(same_bits(&fast.offsets, &slow.offsets), "sample {k}");
+            }
+            assert!(fast.centres() > 20, "{} centres", fast.centres());
+            let far = [
+                [0.05, -0.02],
+                [0.7, 0.7],
+                [3.0, -1.0],
+                [1e3, -1e3],
+                [1e150, 1e150],
+                [1e160, -1e160],
+                [-1e300, 0.0],
+                [f64::NAN, 0.0],
+                [f64::INFINITY, 0.0],
+            ];
+            let near = (0..200).map(|_| [rng.random_range(-0.6..0.6), rng.random_range(-0.6..0.6)]);
+            for x in far.into_iter().chain(near) {
+                let (a, b) = (fast.predict(&x), reference_predict(&fast, &x));
+                assert!(same_bits(&a, &b), "at {x:?}: {a:?} vs {b:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn finiteness_is_tracked_through_learning_and_loading() {
+        let mut model = trained(8, 50);
+        assert!(model.is_finite());
+        let back: Llm = serde_json::from_str(&serde_json::to_string(&model).unwrap()).unwrap();
+        assert!(back.is_finite());
+        // Outputs of the largest double, then of its negative: the error overflows.
+        model.learn(&one(&[0.01, 0.02], &[f64::MAX, -f64::MAX, f64::MAX], 1.0));
+        assert!(model.is_finite());
+        model.learn(&one(&[0.01, 0.02], &[-f64::MAX, f64::MAX, -f64::MAX], 1.0));
+        let full = model
+            .offsets
+            .iter()
+            .chain(&model.slopes)
+            .all(|v| v.is_finite());
+        assert!(!full, "no value overflowed");
+        assert!(!model.is_finite());
+        // A model whose values are not finite is recognised on loading too.
+        let mut state = serde_json::to_value(trained(8, 50)).unwrap();
+        state["offsets"][1] = serde_json::Value::from(1e308);
+        let mut loaded: Llm = serde_json::from_value(state).unwrap();
+        assert!(loaded.is_finite());
+        loaded.offsets[1] = f64::INFINITY;
+        let reloaded = Llm::from(LlmState {
+            params: loaded.params.clone(),
+            input_dim: loaded.input_dim,
+            output_dim: loaded.output_dim,
+            centres: loaded.centres.clone(),
+            slopes: loaded.slopes.clone(),
+            offsets: loaded.offsets.clone(),
+            cutoff: loaded.cutoff,
+        });
+        assert!(!reloaded.is_finite());
+    }
+
     #[test]
     fn first_sample_is_reproduced() {
         let (x1, y1) = ([0.3, -0.7], [1.5, -2.25, 0.125]);
@@ -496,7 +799,7 @@ mod tests {
         // Beyond d of every centre (all lie within the sampled square).
         let x = [0.42, -0.05];
         let before = model.predict(&x);
-        assert!(model.insert_if_far(&x));
+        assert!(model.insert(&x));
         assert_eq!(model.centres(), before_l + 1);
         let after = model.predict(&x);
         assert!(max_diff(&before, &after) < 1e-12, "{before:?} -> {after:?}");
@@ -514,7 +817,7 @@ mod tests {
         assert_eq!(single.centres(), 1);
         let probes = [[0.0, 0.0], [0.3, 0.1], [0.15, -0.2], [-0.4, 0.4]];
         let old: Vec<Vec<f64>> = probes.iter().map(|p| single.predict(p)).collect();
-        assert!(single.insert_if_far(&[0.2, 0.0]));
+        assert!(single.insert(&[0.2, 0.0]));
         for (p, o) in probes.iter().zip(&old) {
             let new = single.predict(p);
             assert!(max_diff(&new, o) < 1e-12, "at {p:?}: {o:?} -> {new:?}");

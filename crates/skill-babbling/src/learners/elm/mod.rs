@@ -307,6 +307,21 @@ impl Elm {
         }
     }
 
+    /// [`Elm::predict_learned_into`] for every sample of the latest [`InverseModel::learn`]
+    /// call at once: row k of `ys` (R × N, row-major) is `g(x_k)`, the same bits, with the
+    /// read-out weights read once for all rows (as [`InverseModel::predict_rows_into`] does).
+    pub fn predict_learned_rows_into(&self, samples: &Samples, ys: &mut [f64]) {
+        let h = self.params.hidden;
+        let hm = &self.scratch.hm;
+        if self.params.update == RlsUpdate::Batch && hm.len() == h * samples.len() {
+            multi_dot_rows(&self.w_out, hm, h, ys);
+        } else {
+            for (k, y) in ys.chunks_exact_mut(self.output_dim).enumerate() {
+                self.predict_learned_into(samples, k, y);
+            }
+        }
+    }
+
     /// Whether `P` is exactly (bitwise) symmetric, for tests.
     pub fn is_symmetric(&self) -> bool {
         let h = self.params.hidden;
