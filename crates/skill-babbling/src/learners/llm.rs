@@ -84,36 +84,36 @@ impl Learner for Valid<LlmParams> {
 
 /// A trained locally linear model; see the [module docs](self).
 #[derive(Clone, Debug, Serialize, Deserialize)]
-#[serde(from = "LlmState")]
+#[serde(from = "LlmState", into = "LlmState")]
 pub struct Llm {
     params: LlmParams,
     input_dim: usize,
     output_dim: usize,
     /// L × M: row l is the centre `p_l`.
     centres: Vec<f64>,
-    /// L blocks of N × M, each row-major: block l is `W_l` (row j maps `x̂` to output j).
+    /// L blocks of M × N, each row-major: row i of block l holds every output's slope along
+    /// `x̂_i`, `W_l[·, i]`, so that the maps and their steps run along the outputs (saved as
+    /// `W_l` itself, N × M; see [`LlmState`]).
     slopes: Vec<f64>,
     /// L × N: row l is the offset `b_l`.
     offsets: Vec<f64>,
     /// Beyond this `|x̂_l|² − min_k |x̂_k|²` a centre's responsibility is taken as 0:
     /// [`NEGLIGIBLE`] for the LLM itself (and in every file that lacks it), smaller for the
     /// hybrid's residual ([`Llm::with_cutoff`]).
-    #[serde(default = "negligible", skip_serializing_if = "is_negligible")]
     cutoff: f64,
     /// M × L, by dimension: lane i holds every centre's coordinate i, so that the scan for
     /// the distances runs along the centres (derived from `centres`, not saved).
-    #[serde(skip)]
     lanes: Vec<Vec<f64>>,
     /// Whether every slope and offset is finite, kept up to date by the writes of `learn`
     /// (a non-finite value never becomes finite again under `+=`), so that
     /// [`InverseModel::is_finite`] costs nothing after each episode instead of a pass over
     /// all L (N M + N) values (2 µs of the hybrid's 107 µs per 10-joint episode).
-    #[serde(skip)]
     finite: bool,
 }
 
-/// The saved form of an [`Llm`]: its fields without what is derived from them.
-#[derive(Deserialize)]
+/// The saved form of an [`Llm`]: its fields without what is derived from them, the slopes as
+/// L blocks of N × M, each row-major (block l is `W_l`, row j maps `x̂` to output j).
+#[derive(Serialize, Deserialize)]
 struct LlmState {
     params: LlmParams,
     input_dim: usize,
@@ -121,28 +121,64 @@ struct LlmState {
     centres: Vec<f64>,
     slopes: Vec<f64>,
     offsets: Vec<f64>,
-    #[serde(default = "negligible")]
+    #[serde(default = "negligible", skip_serializing_if = "is_negligible")]
     cutoff: f64,
+}
+
+/// Transposes each block of `rows × cols` values of `v` (row-major), unless `v` is no whole
+/// number of blocks (a corrupt file, which `check` then rejects).
+fn transpose_blocks(v: &mut [f64], rows: usize, cols: usize) {
+    let size = rows * cols;
+    if size == 0 || !v.len().is_multiple_of(size) {
+        return;
+    }
+    let mut block = vec![0.0; size];
+    for chunk in v.chunks_exact_mut(size) {
+        block.copy_from_slice(chunk);
+        for r in 0..rows {
+            for c in 0..cols {
+                chunk[c * rows + r] = block[r * cols + c];
+            }
+        }
+    }
 }
 
 impl From<LlmState> for Llm {
     /// Derives the lanes and the finiteness flag (`check` then tests the shapes).
     fn from(s: LlmState) -> Self {
-        let m = s.input_dim;
+        let (m, n) = (s.input_dim, s.output_dim);
         let lanes = (0..m)
             .map(|i| s.centres.iter().skip(i).step_by(m).copied().collect())
             .collect();
         let finite = s.offsets.iter().chain(&s.slopes).all(|v| v.is_finite());
+        let mut slopes = s.slopes;
+        transpose_blocks(&mut slopes, n, m);
         Llm {
             params: s.params,
             input_dim: m,
-            output_dim: s.output_dim,
+            output_dim: n,
             centres: s.centres,
-            slopes: s.slopes,
+            slopes,
             offsets: s.offsets,
             cutoff: s.cutoff,
             lanes,
             finite,
+        }
+    }
+}
+
+impl From<Llm> for LlmState {
+    fn from(l: Llm) -> Self {
+        let mut slopes = l.slopes;
+        transpose_blocks(&mut slopes, l.input_dim, l.output_dim);
+        LlmState {
+            params: l.params,
+            input_dim: l.input_dim,
+            output_dim: l.output_dim,
+            centres: l.centres,
+            slopes,
+            offsets: l.offsets,
+            cutoff: l.cutoff,
         }
     }
 }
@@ -323,17 +359,35 @@ impl Llm {
     }
 
     /// Adds `y_j += f · (W_l x̂ + b_l)_j` for every output j.
+    ///
+    /// Eight outputs at a time along the rows of the transposed block, each `(W_l x̂)_j`
+    /// summed as `((W_j0 x̂_0 + W_j1 x̂_1) + …)`: the order, and so the bits, of the sum over
+    /// a row of `W_l` (whose start, −0.0, adds nothing), which a row-major block computed one
+    /// output at a time (2.7 times as long on the 10-joint arm: 5 µs per episode).
     fn add_local(&self, l: usize, xh: &[f64], f: f64, y: &mut [f64]) {
+        const C: usize = 8;
         let (m, n) = (self.input_dim, self.output_dim);
         let w = &self.slopes[l * n * m..(l + 1) * n * m];
         let b = &self.offsets[l * n..(l + 1) * n];
-        for (j, yj) in y.iter_mut().enumerate() {
-            let lin: f64 = w[j * m..(j + 1) * m]
-                .iter()
-                .zip(xh)
-                .map(|(a, v)| a * v)
-                .sum();
-            *yj += f * (lin + b[j]);
+        let Some((x0, rest)) = xh.split_first() else {
+            return;
+        };
+        for j0 in (0..n).step_by(C) {
+            let j1 = n.min(j0 + C);
+            let mut lin = [0.0; C];
+            let lin = &mut lin[..j1 - j0];
+            lin.iter_mut()
+                .zip(&w[j0..j1])
+                .for_each(|(s, a)| *s = a * x0);
+            for (i, v) in rest.iter().enumerate() {
+                let row = &w[(i + 1) * n..(i + 2) * n];
+                lin.iter_mut()
+                    .zip(&row[j0..j1])
+                    .for_each(|(s, a)| *s += a * v);
+            }
+            for ((yj, s), bj) in y[j0..j1].iter_mut().zip(lin.iter()).zip(&b[j0..j1]) {
+                *yj += f * (s + bj);
+            }
         }
     }
 
@@ -386,6 +440,7 @@ impl Llm {
             active,
             psi,
             e,
+            fe,
         } = scratch;
         self.sq_distances(x, &mut scan.s);
         let mut s_min = min_of(&scan.s);
@@ -428,6 +483,7 @@ impl Llm {
             .sum();
         let alpha = (self.params.learning_rate * w).min(1.0 / s);
         let mut finite = true;
+        fe.resize(n, 0.0);
         for (&k, &p) in active.iter().zip(psi.iter()) {
             if p <= 0.0 {
                 continue;
@@ -437,18 +493,22 @@ impl Llm {
             let xl = &xh[k * m..(k + 1) * m];
             let wl = &mut self.slopes[l * n * m..(l + 1) * n * m];
             let bl = &mut self.offsets[l * n..(l + 1) * n];
-            for j in 0..n {
-                let fe = f * e[j];
-                bl[j] += fe;
-                finite &= bl[j].is_finite();
-                for (a, v) in wl[j * m..(j + 1) * m].iter_mut().zip(xl) {
-                    *a += fe * v;
-                    finite &= a.is_finite();
-                }
+            // `W_l[j, i] += (f e_j) x̂_i`, along the outputs (rows of the transposed block).
+            fe.iter_mut().zip(e.iter()).for_each(|(g, ej)| *g = f * ej);
+            bl.iter_mut().zip(fe.iter()).for_each(|(bj, g)| *bj += g);
+            finite &= all_finite(bl);
+            for (row, v) in wl.chunks_exact_mut(n).zip(xl) {
+                row.iter_mut().zip(fe.iter()).for_each(|(a, g)| *a += g * v);
+                finite &= all_finite(row);
             }
         }
         self.finite &= finite;
     }
+}
+
+/// Whether every value of `v` is finite, without a branch per value (so that it vectorises).
+fn all_finite(v: &[f64]) -> bool {
+    v.iter().fold(true, |ok, x| ok & x.is_finite())
 }
 
 /// The smallest of `s` that is not NaN, or ∞: `fold(∞, f64::min)`, in four running minima
@@ -511,6 +571,8 @@ struct Scratch {
     psi: Vec<f64>,
     /// Output-sized: the prediction, then the error (also the new centre's offset).
     e: Vec<f64>,
+    /// Output-sized: one centre's step `f e` of its offset.
+    fe: Vec<f64>,
 }
 
 thread_local! {
@@ -614,6 +676,17 @@ mod tests {
         model
     }
 
+    /// [`Llm::add_local`] one output at a time, `(W_l x̂)_j` as the iterator sum over row j of
+    /// `W_l`: the reference for the blocked form.
+    fn reference_add_local(model: &Llm, l: usize, xh: &[f64], f: f64, y: &mut [f64]) {
+        let (m, n) = (model.input_dim, model.output_dim);
+        let w = &model.slopes[l * n * m..(l + 1) * n * m];
+        for (j, yj) in y.iter_mut().enumerate() {
+            let lin: f64 = (0..m).map(|i| w[i * n + j] * xh[i]).sum();
+            *yj += f * (lin + model.offsets[l * n + j]);
+        }
+    }
+
     /// The prediction from the exact `|x̂_l|²` of every centre, without the candidate filter:
     /// the reference that [`Llm::predict_into`] must match bit for bit.
     fn reference_predict(model: &Llm, x: &[f64]) -> Vec<f64> {
@@ -629,7 +702,7 @@ mod tests {
             if r > 0.0 {
                 model.scaled_offset(l, x, &mut xh);
                 norm += r;
-                model.add_local(l, &xh, r, &mut y);
+                reference_add_local(model, l, &xh, r, &mut y);
             }
         }
         y.iter_mut().for_each(|v| *v /= norm);
@@ -669,7 +742,7 @@ mod tests {
         psi.iter_mut().for_each(|p| *p /= norm);
         let mut e = vec![0.0; n];
         for (&l, &p) in active.iter().zip(&psi) {
-            model.add_local(l, &xh[l * m..(l + 1) * m], p, &mut e);
+            reference_add_local(model, l, &xh[l * m..(l + 1) * m], p, &mut e);
         }
         e.iter_mut().zip(y).for_each(|(ej, yj)| *ej = yj - *ej);
         let s: f64 = active
@@ -684,7 +757,7 @@ mod tests {
                 let fe = f * e[j];
                 model.offsets[l * n + j] += fe;
                 for i in 0..m {
-                    model.slopes[l * n * m + j * m + i] += fe * xh[l * m + i];
+                    model.slopes[l * n * m + i * n + j] += fe * xh[l * m + i];
                 }
             }
         }
@@ -838,7 +911,12 @@ mod tests {
         for j in 0..3 {
             assert!((model.offsets[j] - (y1[j] + 0.2 * e[j])).abs() < 1e-12);
             for i in 0..2 {
-                assert!((model.slopes[j * 2 + i] - 0.2 * e[j] * xh[i]).abs() < 1e-12);
+                assert!((model.slopes[i * 3 + j] - 0.2 * e[j] * xh[i]).abs() < 1e-12);
+                // Saved as W itself, N × M row-major.
+                let saved = serde_json::to_value(&model).unwrap()["slopes"][j * 2 + i]
+                    .as_f64()
+                    .unwrap();
+                assert_eq!(saved, model.slopes[i * 3 + j]);
             }
         }
         // y(x) = W x̂ + b moves by α (1 + |x̂|²) e = 0.268 e.
