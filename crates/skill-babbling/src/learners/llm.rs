@@ -296,8 +296,9 @@ impl Llm {
     /// nearest; the exact values then select them as a scan of the exact `|x̂_l|²` of all
     /// centres would, bit for bit. Where the bound is not finite (far from every centre, or a
     /// non-finite input) every centre is a candidate. Dividing by d only for the candidates
-    /// saves most of the divisions: 20 to 30 of the 130 centres of the hybrid's residual on
-    /// the 10-joint arm lie within its cutoff 4.
+    /// saves most of the divisions and of the pass over the centres: of the 125 centres of
+    /// the hybrid's residual on the 10-joint arm (cutoff 4) 7.6 per scan are candidates, and
+    /// all of them lie within the cutoff.
     fn candidates(&self, x: &[f64], s_min: f64, scan: &mut Scan) -> f64 {
         let (m, d) = (self.input_dim, self.params.radius);
         let Scan { s, cand, q, xh } = scan;
@@ -361,9 +362,11 @@ impl Llm {
     /// Adds `y_j += f · (W_l x̂ + b_l)_j` for every output j.
     ///
     /// Eight outputs at a time along the rows of the transposed block, each `(W_l x̂)_j`
-    /// summed as `((W_j0 x̂_0 + W_j1 x̂_1) + …)`: the order, and so the bits, of the sum over
-    /// a row of `W_l` (whose start, −0.0, adds nothing), which a row-major block computed one
-    /// output at a time (2.7 times as long on the 10-joint arm: 5 µs per episode).
+    /// summed as `((W_j0 x̂_0 + W_j1 x̂_1) + …)`: the order, and so the bits, of the iterator
+    /// sum over row j of a row-major `W_l` (whose start, −0.0, adds nothing), which computed
+    /// one output at a time. With the step below along the outputs too, the hybrid's extra
+    /// time per episode over the ELM fell from 66 to 47 µs on the 50-joint arm and from 24
+    /// to 21 µs on the 10-joint one (CPU time, loaded machine).
     fn add_local(&self, l: usize, xh: &[f64], f: f64, y: &mut [f64]) {
         const C: usize = 8;
         let (m, n) = (self.input_dim, self.output_dim);
