@@ -212,8 +212,8 @@ impl InverseModel for Hybrid {
         }
         self.targets.clear();
         // The ELM's part at all samples together, from the update's hidden activations: its
-        // read-out weights are read once, not once per sample (about 4 µs less per 10-joint
-        // episode).
+        // read-out weights are read once, not once per sample (1-2 µs less per 10-joint
+        // episode, 3-5 µs per 50-joint one; CPU time on a loaded machine).
         self.resid.resize(samples.len() * n, 0.0);
         self.elm.predict_learned_rows_into(samples, &mut self.resid);
         let lambda = self.elm.params().forgetting;

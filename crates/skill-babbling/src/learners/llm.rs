@@ -499,11 +499,11 @@ impl Llm {
             // `W_l[j, i] += (f e_j) x̂_i`, along the outputs (rows of the transposed block).
             fe.iter_mut().zip(e.iter()).for_each(|(g, ej)| *g = f * ej);
             bl.iter_mut().zip(fe.iter()).for_each(|(bj, g)| *bj += g);
-            finite &= all_finite(bl);
             for (row, v) in wl.chunks_exact_mut(n).zip(xl) {
                 row.iter_mut().zip(fe.iter()).for_each(|(a, g)| *a += g * v);
-                finite &= all_finite(row);
             }
+            // One check of the block just written, while it is in the cache.
+            finite &= all_finite(bl) & all_finite(wl);
         }
         self.finite &= finite;
     }
