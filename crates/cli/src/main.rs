@@ -91,7 +91,7 @@ struct Settings {
     /// Seed of the run's random stream (for trials: of the first trial).
     #[arg(long, allow_negative_numbers = true)]
     seed: Option<u64>,
-    /// Inverse-model learner: elm (the paper's, the default), llm or hybrid (trials: a
+    /// Inverse-model learner: hybrid (the default), elm (the paper's) or llm (trials: a
     /// comma-separated list, e.g. elm,llm,hybrid).
     #[arg(long, value_delimiter = ',')]
     learner: Vec<Learner>,

@@ -71,9 +71,10 @@ struct CustomSkill {
 
 fn learner_arg(obj: Option<&Bound<'_, PyAny>>, gamma: f64) -> PyResult<AnyLearner> {
     let Some(obj) = obj else {
-        // The library's default learner, as in the experiments' presets: the paper's ELM.
+        // The library's default learner, as in the experiments' presets: the hybrid, with its
+        // residual's radius d = γ.
         return AnyLearner::new(
-            skill_babbling::learners::LearnerKind::Elm,
+            skill_babbling::learners::LearnerKind::Hybrid,
             &ElmParams::default(),
             &LlmParams::default(),
             &HybridParams {
@@ -211,8 +212,9 @@ pub(crate) fn write_skill(
 /// - ``sigma_task``: σ_tsk, spread of the targets around the seed, task-space units
 ///   (default 0.75 γ).
 /// - ``bounds``: ``(lower, upper)``, each shape (N,): every proposed action is clipped to it.
-/// - ``learner``: ``"elm"`` (the default), ``"llm"``, ``"hybrid"``, ``sb.Elm(...)``,
-///   ``sb.Llm(...)`` or ``sb.Hybrid(...)``.
+/// - ``learner``: ``"hybrid"`` (the default: the ELM with a locally linear model of its
+///   residual), ``"elm"`` (the paper's), ``"llm"``, ``sb.Elm(...)``, ``sb.Llm(...)`` or
+///   ``sb.Hybrid(...)``.
 /// - ``criteria``: extra weighting criteria: ``sb.Softmax``, ``sb.InRegion``, ``sb.Feasible``,
 ///   ``sb.Direction`` or callables ``(seed (M,), targets (R, M), actions (R, N), outcomes (R, M))
 ///   -> R weights``.

@@ -10,7 +10,8 @@ use skill_babbling::experiments::{Experiment, RunOptions, Skill, run};
 /// prototypes and errors within 1e-9 (relative). They were equal to 1e-12 until the ELM's
 /// sigmoid took a table-based `exp` and its dot products eight partial sums instead of four
 /// (issue 13): those change the last bits of every prediction and update, which move the final
-/// errors by up to 3.5e-10 over the 1000 episodes.
+/// errors by up to 3.5e-10 over the 1000 episodes (7.98e-10 since the exponential's and the
+/// read-out's fused multiply-adds).
 #[test]
 fn planar_arm_seed1_matches_the_reference_run() {
     let text = std::fs::read_to_string(concat!(

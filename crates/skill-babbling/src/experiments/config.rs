@@ -194,10 +194,11 @@ impl Config {
             start: None,
             via: None,
             bin: None,
-            // Sect. 4.2: the ELM is the paper's main learner. The hybrid (docs/design.md §2)
-            // would be the default only within 1.5 × the ELM's time per episode (issue 14); it
-            // costs 1.51-1.57 × since the ELM's speed-up, so it is selected by name.
-            learner: LearnerKind::Elm,
+            // Not in the paper: the hybrid (the ELM with a locally linear model of its residual,
+            // docs/design.md §2) starts as fast as the paper's ELM and ends as precise as its
+            // LLM, within 1.5 × the ELM's time per episode on the 10-joint arm (issue 14).
+            // The paper's learners are `learner = "elm"` and `"llm"`; `reproduce` uses them.
+            learner: LearnerKind::Hybrid,
             // Sect. 4.1 and Appendix: H = 250, ε = 0.001, λ = 1 − 1e−6, input weights in
             // [−2, 2], biases in [−1, 1].
             elm: ElmParams::default(),
@@ -534,11 +535,11 @@ mod tests {
         assert_eq!(c.hybrid.radius, 0.2);
         let c = Config::from_toml(ExperimentKind::PlanarArm, "[hybrid]\nradius = 0.3\n").unwrap();
         assert_eq!((c.hybrid.radius, c.llm.radius), (0.3, 0.1));
-        // The paper's ELM is the default learner and keeps the folder names unmarked.
-        assert_eq!(c.learner, LearnerKind::Elm);
-        assert_eq!(c.label(), "planar-arm-dof10-seed1");
-        let c = Config::from_toml(ExperimentKind::PlanarArm, "learner = \"hybrid\"\n").unwrap();
+        // The hybrid is the default learner; folder names mark every learner but the ELM.
+        assert_eq!(c.learner, LearnerKind::Hybrid);
         assert_eq!(c.label(), "planar-arm-dof10-hybrid-seed1");
+        let c = Config::from_toml(ExperimentKind::PlanarArm, "learner = \"elm\"\n").unwrap();
+        assert_eq!(c.label(), "planar-arm-dof10-seed1");
     }
 
     #[test]

@@ -1139,16 +1139,16 @@ mod tests {
         let cmd = |id: &str| &plan.studies.iter().find(|s| s.id == id).unwrap().command;
         assert_eq!(
             cmd("via-m"),
-            "skill-babbling trials via-points --trials 10 --shape m --out OUT/via-m"
+            "skill-babbling trials via-points --trials 10 --shape m --learner elm --out OUT/via-m"
         );
         assert_eq!(
             cmd(HEIGHT_NS),
-            "skill-babbling trials arm-height --trials 10 --config \
+            "skill-babbling trials arm-height --trials 10 --learner elm --config \
              OUT/height-near-singular/settings.toml --out OUT/height-near-singular"
         );
         assert_eq!(
             cmd(BIN),
-            "skill-babbling trials bin-picking --trials 3 --out OUT/bin-picking"
+            "skill-babbling trials bin-picking --trials 3 --learner elm --out OUT/bin-picking"
         );
         // Every study runs the paper's learners: the ELM, and the LLM beside it in the scaling.
         for s in &plan.studies {
