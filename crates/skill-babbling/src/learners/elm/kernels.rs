@@ -427,8 +427,52 @@ pub(super) fn symmetric_times(u: &mut [f64], p: &LineMatrix, x: &[f64], r: usize
     );
 }
 
+/// The operands of [`rows_times`]: the coefficients `c(t, k) = c[t · ct + k · ck]` of rows
+/// `t` and the row-major `kdim × n` matrix `B`.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Rows<'a> {
+    c: &'a [f64],
+    ct: usize,
+    ck: usize,
+    b: &'a [f64],
+    kdim: usize,
+    n: usize,
+}
+
+impl<'a> Rows<'a> {
+    /// `c` holds one row of `kdim` coefficients after another (e.g. hidden activations).
+    pub(super) fn by_rows(c: &'a [f64], b: &'a [f64], kdim: usize, n: usize) -> Self {
+        Rows {
+            c,
+            ct: kdim,
+            ck: 1,
+            b,
+            kdim,
+            n,
+        }
+    }
+
+    /// `c` is the column-major `rows × kdim` matrix (e.g. the vectors `u_k` as its columns).
+    pub(super) fn by_columns(
+        c: &'a [f64],
+        rows: usize,
+        b: &'a [f64],
+        kdim: usize,
+        n: usize,
+    ) -> Self {
+        Rows {
+            c,
+            ct: 1,
+            ck: rows,
+            b,
+            kdim,
+            n,
+        }
+    }
+}
+
 /// `out[t, :] = Σ_k c(t, k) B[k, :]` (or `out[t, :] + Σ_k …` with `add`) for the row-major
-/// `rows × n` matrix `out` and `kdim × n` matrix `B`, with `c(t, k) = c[t · ct + k · ck]`:
+/// `rows × n` matrix `out` and the operands `op` (see [`Rows`]):
 /// the read-out of the ELM (rows = targets, `c` = hidden activations, `B` = `W_out`) and its
 /// RLS step (rows = neurons, `c` = the vectors `v_k`, `B` = the residuals).
 ///
@@ -439,67 +483,46 @@ pub(super) fn symmetric_times(u: &mut [f64], p: &LineMatrix, x: &[f64], r: usize
 /// kernel broadcasts one activation against whole vectors of outputs, so that 11 targets'
 /// predictions read the weights once: at N = 50 the read-out of an episode's predictions
 /// took about 17 µs of a 100 µs episode with dot products over column-major weights.
-#[allow(clippy::too_many_arguments)]
-pub(super) fn rows_times(
-    out: &mut [f64],
-    c: &[f64],
-    ct: usize,
-    ck: usize,
-    b: &[f64],
-    kdim: usize,
-    n: usize,
-    add: bool,
-) {
+pub(super) fn rows_times(out: &mut [f64], op: Rows<'_>, add: bool) {
+    let n = op.n;
     let rows = out.len() / n.max(1);
-    assert!(out.len() == rows * n && b.len() >= kdim * n);
+    assert!(out.len() == rows * n && op.b.len() >= op.kdim * n);
     if rows == 0 || n == 0 {
         return;
     }
-    assert!(kdim == 0 || c.len() > (rows - 1) * ct + (kdim - 1) * ck);
+    assert!(op.kdim == 0 || op.c.len() > (rows - 1) * op.ct + (op.kdim - 1) * op.ck);
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512f") {
             // SAFETY: the CPU supports AVX-512F (checked just above); the lengths are asserted.
-            return unsafe { avx512::rows_times(out, c, ct, ck, b, kdim, n, add) };
+            return unsafe { avx512::rows_times(out, op, add) };
         }
         if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
         {
             // SAFETY: the CPU supports AVX2 and FMA, checked just above.
-            return unsafe { rows_times_avx2(out, c, ct, ck, b, kdim, n, add) };
+            return unsafe { rows_times_avx2(out, op, add) };
         }
     }
-    rows_times_lanes(out, c, ct, ck, b, kdim, n, add)
+    rows_times_lanes(out, op, add)
 }
 
 #[cfg(target_arch = "x86_64")]
-#[allow(clippy::too_many_arguments)]
 #[target_feature(enable = "avx2,fma")]
-fn rows_times_avx2(
-    out: &mut [f64],
-    c: &[f64],
-    ct: usize,
-    ck: usize,
-    b: &[f64],
-    kdim: usize,
-    n: usize,
-    add: bool,
-) {
-    rows_times_lanes(out, c, ct, ck, b, kdim, n, add)
+fn rows_times_avx2(out: &mut [f64], op: Rows<'_>, add: bool) {
+    rows_times_lanes(out, op, add)
 }
 
 /// [`rows_times`] in portable loops (8 outputs at a time), with the kernel's order.
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn rows_times_lanes(
-    out: &mut [f64],
-    c: &[f64],
-    ct: usize,
-    ck: usize,
-    b: &[f64],
-    kdim: usize,
-    n: usize,
-    add: bool,
-) {
+fn rows_times_lanes(out: &mut [f64], op: Rows<'_>, add: bool) {
+    let Rows {
+        c,
+        ct,
+        ck,
+        b,
+        kdim,
+        n,
+    } = op;
     for (t, row) in out.chunks_exact_mut(n).enumerate() {
         for o0 in (0..n).step_by(8) {
             let w = (n - o0).min(8);
@@ -728,20 +751,11 @@ mod avx512 {
     ///
     /// The CPU must support AVX-512F; `out.len() = rows · n`, `b.len() ≥ kdim · n`, and
     /// `c` holds index `(rows − 1) · ct + (kdim − 1) · ck`.
-    #[allow(clippy::too_many_arguments)]
     #[target_feature(enable = "avx512f")]
-    pub(super) unsafe fn rows_times(
-        out: &mut [f64],
-        c: &[f64],
-        ct: usize,
-        ck: usize,
-        b: &[f64],
-        kdim: usize,
-        n: usize,
-        add: bool,
-    ) {
+    pub(super) unsafe fn rows_times(out: &mut [f64], op: super::Rows<'_>, add: bool) {
+        let n = op.n;
         let rows = out.len() / n;
-        let (op, cp, bp) = (out.as_mut_ptr(), c.as_ptr(), b.as_ptr());
+        let out = out.as_mut_ptr();
         let mut o0 = 0;
         while o0 < n {
             let vb = (n - o0).div_ceil(8).min(8);
@@ -765,15 +779,9 @@ mod avx512 {
                             };
                             let count = left.min(g);
                             match g {
-                                1 => {
-                                    rows_block::<$v, 1>(op, cp, ct, ck, bp, kdim, n, o0, t0, 1, add)
-                                }
-                                4 if $t != 4 => rows_block::<$v, 4>(
-                                    op, cp, ct, ck, bp, kdim, n, o0, t0, count, add,
-                                ),
-                                _ => rows_block::<$v, $t>(
-                                    op, cp, ct, ck, bp, kdim, n, o0, t0, count, add,
-                                ),
+                                1 => rows_block::<$v, 1>(out, &op, o0, t0, 1, add),
+                                4 if $t != 4 => rows_block::<$v, 4>(out, &op, o0, t0, count, add),
+                                _ => rows_block::<$v, $t>(out, &op, o0, t0, count, add),
                             }
                             count
                         }};
@@ -801,17 +809,11 @@ mod avx512 {
     /// # Safety
     ///
     /// AVX-512F; as [`rows_times`], with `t0 + count ≤ rows` and `o0 < n`.
-    #[allow(clippy::too_many_arguments)]
     #[inline]
     #[target_feature(enable = "avx512f")]
     unsafe fn rows_block<const V: usize, const T: usize>(
         out: *mut f64,
-        c: *const f64,
-        ct: usize,
-        ck: usize,
-        b: *const f64,
-        kdim: usize,
-        n: usize,
+        op: &super::Rows<'_>,
         o0: usize,
         t0: usize,
         count: usize,
@@ -821,6 +823,8 @@ mod avx512 {
         // rows < kdim (`b`) or < t0 + count (`out`); `c` is read at rows clamped below
         // t0 + count and k < kdim. Disabled lanes touch no memory; addresses use
         // `wrapping_add`.
+        let (c, b) = (op.c.as_ptr(), op.b.as_ptr());
+        let (ct, ck, kdim, n) = (op.ct, op.ck, op.kdim, op.n);
         #[allow(unused_unsafe)]
         unsafe {
             let m: [__mmask8; V] = std::array::from_fn(|v| lanes((n - o0).saturating_sub(8 * v)));
@@ -1188,6 +1192,11 @@ mod tests {
                 let c: Vec<f64> = (0..rows * kdim).map(|_| next()).collect();
                 let b: Vec<f64> = (0..kdim * n).map(|_| next()).collect();
                 let out0: Vec<f64> = (0..rows * n).map(|_| next()).collect();
+                let op = if ct == kdim {
+                    Rows::by_rows(&c, &b, kdim, n)
+                } else {
+                    Rows::by_columns(&c, rows, &b, kdim, n)
+                };
                 for add in [false, true] {
                     let mut want = out0.clone();
                     for t in 0..rows {
@@ -1201,10 +1210,10 @@ mod tests {
                         }
                     }
                     let mut got = out0.clone();
-                    rows_times(&mut got, &c, ct, ck, &b, kdim, n, add);
+                    rows_times(&mut got, op, add);
                     assert_eq!(bits(&got), bits(&want), "{rows} × {kdim} × {n}, add {add}");
                     let mut lanes = out0.clone();
-                    rows_times_lanes(&mut lanes, &c, ct, ck, &b, kdim, n, add);
+                    rows_times_lanes(&mut lanes, op, add);
                     assert_eq!(bits(&lanes), bits(&want), "portable, {rows} × {kdim} × {n}");
                     #[cfg(target_arch = "x86_64")]
                     if std::arch::is_x86_feature_detected!("avx2")
@@ -1212,14 +1221,14 @@ mod tests {
                     {
                         let mut v2 = out0.clone();
                         // SAFETY: the CPU has AVX2 and FMA (checked just above).
-                        unsafe { rows_times_avx2(&mut v2, &c, ct, ck, &b, kdim, n, add) };
+                        unsafe { rows_times_avx2(&mut v2, op, add) };
                         assert_eq!(bits(&v2), bits(&want), "AVX2, {rows} × {kdim} × {n}");
                     }
                     if ct == kdim && rows > 1 {
                         // Row by row, as single predictions are computed.
                         let mut one = out0.clone();
                         for (t, row) in one.chunks_exact_mut(n).enumerate() {
-                            rows_times(row, &c[t * ct..], ct, ck, &b, kdim, n, add);
+                            rows_times(row, Rows::by_rows(&c[t * ct..], &b, kdim, n), add);
                         }
                         assert_eq!(bits(&one), bits(&want), "row by row, {rows} × {kdim} × {n}");
                     }

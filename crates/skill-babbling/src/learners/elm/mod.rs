@@ -13,7 +13,7 @@ mod rls;
 
 use crate::core::{BabbleRng, Check, InverseModel, Learner, Samples, Valid};
 use crate::error::{Error, Result, check};
-use kernels::{LineMatrix, all_finite, clear_upper_simd_state, hidden_layer, rows_times};
+use kernels::{LineMatrix, Rows, all_finite, clear_upper_simd_state, hidden_layer, rows_times};
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
@@ -361,7 +361,11 @@ impl Elm {
     /// `ys` (K × N, row-major).
     fn read_out_into(&self, hs: &[f64], ys: &mut [f64]) {
         let h = self.params.hidden;
-        rows_times(ys, hs, h, 1, &self.w_out, h, self.output_dim, false);
+        rows_times(
+            ys,
+            Rows::by_rows(hs, &self.w_out, h, self.output_dim),
+            false,
+        );
     }
 
     /// `q_k = h_kᵀ P_k h_k` of each sample of the latest [`InverseModel::learn`] call, in order,

@@ -2,7 +2,9 @@
 //! per sample or for all samples of an episode at once. `P` is stored as `c · P̂`; see the
 //! [module docs](super).
 
-use super::kernels::{dot, multi_dot, rows_times, symmetric_rank_update, symmetric_times, times};
+use super::kernels::{
+    Rows, dot, multi_dot, rows_times, symmetric_rank_update, symmetric_times, times,
+};
 use super::{Elm, RlsRule, Scratch};
 use crate::core::Samples;
 
@@ -38,7 +40,7 @@ impl Elm {
                 RlsRule::Weighted => (w / (lambda + w * q), 1.0),
                 RlsRule::PaperLiteral => (1.0 / (lambda + q), w),
             };
-            rows_times(resid, hv, h, 1, &self.w_out, h, n, false);
+            rows_times(resid, Rows::by_rows(hv, &self.w_out, h, n), false);
             for (r, y) in resid.iter_mut().zip(samples.output(s)) {
                 *r = y - *r;
             }
@@ -116,7 +118,7 @@ impl Elm {
         symmetric_times(u, &self.p, hm, r, c);
         // Residuals of the model before this episode, E = Y − Hᵀ W_0 (R × N, row-major);
         // row k becomes r_k, the residual sample k meets in the sequential rule.
-        rows_times(e, hm, h, 1, &self.w_out, h, nout, false);
+        rows_times(e, Rows::by_rows(hm, &self.w_out, h, nout), false);
         for (k, ek) in e.chunks_exact_mut(nout).enumerate() {
             for (ek, y) in ek.iter_mut().zip(samples.output(k)) {
                 *ek = y - *ek;
@@ -167,8 +169,8 @@ impl Elm {
                 g[i + k * r] = t[i + k * r] * step[k];
             }
         }
-        rows_times(m, g, 1, r, e, r, nout, false);
-        rows_times(&mut self.w_out, u, 1, h, m, r, nout, true);
+        rows_times(m, Rows::by_columns(g, r, e, r, nout), false);
+        rows_times(&mut self.w_out, Rows::by_columns(u, h, m, r, nout), true);
         // P_R = λ^{-R} (P_0 − Z Zᵀ), Z = V diag(√(λ^k β_k)) = U T diag(√(λ^k β_k)).
         let mut lam_k = 1.0;
         for k in 0..r {
