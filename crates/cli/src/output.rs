@@ -49,7 +49,14 @@ pub fn print_summary(summary: &Summary, out: &Path) {
         }
     };
     if let Some(ev) = &summary.final_evaluation {
-        print_sets("", ev);
+        // The latest evaluation: with a budget that is no multiple of `eval_every` it is
+        // older than the last episode, and says so.
+        let at = if ev.episode == summary.episodes {
+            String::new()
+        } else {
+            format!("at episode {}: ", ev.episode)
+        };
+        print_sets(&at, ev);
     }
     if let Some(ev) = &summary.baseline_evaluation {
         print_sets("baseline: ", ev);
