@@ -181,6 +181,35 @@ fn resume_drops_a_torn_log_tail() {
     }
 }
 
+/// A budget that is no multiple of `eval_every` ends with an evaluation of the final model (in
+/// `summary.json`), while the log keeps the due episodes' evaluations only: a resume with a
+/// larger budget equals a run never stopped.
+#[test]
+fn a_budget_between_evaluations_ends_with_one() {
+    let (a, b) = (tmp("between-a"), tmp("between-b"));
+    let summary = |d: &std::path::Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap()
+    };
+    run(small(105), &opts(&a, false)).unwrap();
+    assert_eq!(summary(&a)["final_evaluation"]["episode"], 105);
+    let evaluated: Vec<u64> = log_without_timing(&a)
+        .iter()
+        .filter(|l| !l["evaluation"].is_null())
+        .map(|l| l["episode"].as_u64().unwrap())
+        .collect();
+    assert_eq!(evaluated.last(), Some(&100), "{evaluated:?}");
+    run(small(160), &opts(&a, true)).unwrap();
+    run(small(160), &opts(&b, false)).unwrap();
+    assert_eq!(log_without_timing(&a), log_without_timing(&b));
+    assert_eq!(
+        summary(&a)["final_evaluation"],
+        summary(&b)["final_evaluation"]
+    );
+    assert_eq!(summary(&b)["final_evaluation"]["episode"], 160);
+    let _ = std::fs::remove_dir_all(&a);
+    let _ = std::fs::remove_dir_all(&b);
+}
+
 /// A resume refuses changed settings (naming the setting), a budget below the episodes done,
 /// a log that does not reach the checkpoint, and a checkpoint whose state is inconsistent —
 /// each with an error, never a panic, and without touching the run's files.

@@ -9,7 +9,7 @@ use super::coverage::reach_coverage;
 use super::metrics::{ErrorStats, error_stats, outcome_error};
 use crate::core::{
     Control, EpisodeReport, Frequency, InverseModel, Observer, Plant, Rollout, Rows, SkillBabbler,
-    WorkspaceModel, predict_clipped,
+    StopReason, WorkspaceModel, predict_clipped,
 };
 use crate::error::{Result, check};
 use serde::{Deserialize, Serialize};
@@ -407,5 +407,19 @@ impl<G: InverseModel, W: WorkspaceModel> Observer<SkillBabbler<G, W>> for Evalua
         let ev = self.evaluate(babbler.model(), Some(babbler.workspace()), report.episode)?;
         self.history.push(ev);
         Ok(Control::Continue)
+    }
+
+    /// A run that ends by its budget or convergence between two due episodes evaluates its
+    /// final model too, so that the final evaluation is of the final model. A run stopped by
+    /// an observer (Ctrl-C) does not: its resume must equal a run never stopped, whose
+    /// evaluations fall on the due episodes only.
+    fn finish(&mut self, babbler: &SkillBabbler<G, W>, reason: StopReason) -> Result<()> {
+        let e = babbler.episode();
+        let stale = self.history.latest().is_none_or(|h| h.episode < e);
+        if stale && matches!(reason, StopReason::Budget | StopReason::Converged) {
+            let ev = self.evaluate(babbler.model(), Some(babbler.workspace()), e)?;
+            self.history.push(ev);
+        }
+        Ok(())
     }
 }
