@@ -210,6 +210,24 @@ fn a_budget_between_evaluations_ends_with_one() {
     let _ = std::fs::remove_dir_all(&b);
 }
 
+/// A study stopped while a trial was still in its setup (no log yet) reports the statistics of
+/// the trials that had begun, instead of failing on the missing log.
+#[test]
+fn stopped_trials_report_the_begun_ones() {
+    let out = tmp("begun");
+    let plan = skill_babbling::experiments::trials::TrialsPlan::new(&small(20), 2, &out).unwrap();
+    std::fs::create_dir_all(&out).unwrap();
+    let none = plan.finish_begun().unwrap();
+    assert!(none.seeds.is_empty() && none.points.is_empty());
+    let first = &plan.runs[0];
+    first.run(&first.dir, false, false, None).unwrap();
+    assert!(plan.finish().is_err(), "the second trial has no log");
+    let begun = plan.finish_begun().unwrap();
+    assert_eq!(begun.seeds, vec![first.seed]);
+    assert!(!begun.points.is_empty());
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 /// A resume refuses changed settings (naming the setting), a budget below the episodes done,
 /// a log that does not reach the checkpoint, and a checkpoint whose state is inconsistent —
 /// each with an error, never a panic, and without touching the run's files.

@@ -208,8 +208,26 @@ impl TrialsPlan {
 
     /// The statistics of the finished trials, written to `aggregate.json` and `.csv`.
     pub fn finish(&self) -> Result<Aggregate> {
-        let dirs: Vec<PathBuf> = self.runs.iter().map(|r| r.dir.clone()).collect();
-        let seeds = self.runs.iter().map(|r| r.seed).collect();
+        self.finish_of(self.runs.iter())
+    }
+
+    /// [`TrialsPlan::finish`] over the trials that have begun (whose log exists): the
+    /// statistics of a study stopped by the user, in which a trial stopped during its setup
+    /// has no log yet. A resume writes the full statistics.
+    pub fn finish_begun(&self) -> Result<Aggregate> {
+        self.finish_of(
+            self.runs
+                .iter()
+                .filter(|r| r.dir.join("episodes.jsonl").exists()),
+        )
+    }
+
+    fn finish_of<'a>(
+        &self,
+        runs: impl Iterator<Item = &'a PlannedRun> + Clone,
+    ) -> Result<Aggregate> {
+        let dirs: Vec<PathBuf> = runs.clone().map(|r| r.dir.clone()).collect();
+        let seeds = runs.map(|r| r.seed).collect();
         let aggregate = aggregate(&dirs, seeds, self.learner.clone())?;
         write_json(&self.out.join("aggregate.json"), &aggregate)?;
         write_atomic(
@@ -224,7 +242,11 @@ impl TrialsPlan {
 pub fn run_trials(base: &Valid<Config>, opts: &TrialsOptions) -> Result<Aggregate> {
     let plan = TrialsPlan::new(base, opts.trials, &opts.out)?;
     run_planned(&plan, opts)?;
-    plan.finish()
+    if opts.monitor.as_ref().is_some_and(|m| m.stop_requested()) {
+        plan.finish_begun()
+    } else {
+        plan.finish()
+    }
 }
 
 /// Runs the trials of `plan` on `opts.jobs` threads (its folder claimed meanwhile), without
