@@ -142,7 +142,19 @@ def test_bad_experiment_settings():
         sb.experiments.planar_arm(no_such_setting=1)
 
 
-def test_ctrl_c_between_episodes_stops_cleanly():
+@pytest.fixture
+def sigint_raises():
+    """Python's own SIGINT handler, as in an interactive session, whatever the test runner's
+    environment: a process started in the background with SIGINT ignored keeps it ignored, and
+    `_thread.interrupt_main` then does nothing."""
+    import signal
+
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, old)
+
+
+def test_ctrl_c_between_episodes_stops_cleanly(sigint_raises):
     import _thread
 
     b = make_babbler(sb)
@@ -171,7 +183,7 @@ def test_no_panic_reaches_python():
         pass  # a diverged model is reported as an error
 
 
-def test_ctrl_c_stops_run_experiment(tmp_path):
+def test_ctrl_c_stops_run_experiment(tmp_path, sigint_raises):
     import _thread
     import threading
 
