@@ -216,7 +216,7 @@ impl InverseModel for Hybrid {
         // episode, 3-5 µs per 50-joint one; CPU time on a loaded machine).
         self.resid.resize(samples.len() * n, 0.0);
         self.elm.predict_learned_rows_into(samples, &mut self.resid);
-        let lambda = self.elm.params().forgetting;
+        let lambda = self.elm.last_forgetting();
         let rule = self.elm.params().rule;
         for (i, r) in self.resid.chunks_exact_mut(n.max(1)).enumerate() {
             let (x, y) = (samples.input(i), samples.output(i));

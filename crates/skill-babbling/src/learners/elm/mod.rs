@@ -63,7 +63,8 @@ pub struct ElmParams {
     pub bias_range: f64,
     /// ε, ridge of the first sample's `P1 = (h hᵀ + ε I)⁻¹` (> 0).
     pub epsilon: f64,
-    /// λ, forgetting factor in (0, 1]; 1 forgets nothing.
+    /// λ, forgetting factor in (0, 1]; 1 forgets nothing. It applies while `P`'s scale stays
+    /// within [`P_GROWTH_CAP`] times the prior's `1/ε`, and pauses beyond (see there).
     pub forgetting: f64,
     /// The RLS rule.
     pub rule: RlsRule,
@@ -247,7 +248,18 @@ struct Scratch {
     resid: Vec<f64>,
     /// R: `hᵀ P h` of each sample of the latest update, with `P` as that sample met it.
     leverage: Vec<f64>,
+    /// λ of the latest update ([`Elm::forgetting_now`] when it began).
+    lambda: f64,
 }
+
+/// How far `P`'s scale `c` may grow above the prior's `1/ε` (the variance of directions no
+/// sample has excited, which forgetting multiplies by `1/λ` per sample) before forgetting
+/// pauses. Not in the paper, whose runs stay far below it (5000 episodes of 10 samples with
+/// λ = 1 − 10⁻⁶ grow `c` by 5 %): with forgetting throughout, `P` lost its positive
+/// definiteness after about 1.1 · 10⁷ samples (`c ε` ≈ 5 · 10⁴; measured on the 10-joint arm:
+/// negative `hᵀ P h`, then non-finite weights, at episode 1 155 669 with the ELM and 1 089 070
+/// with the hybrid). With λ = 1 − 10⁻⁶ the cap is reached after about 6.9 · 10⁶ samples.
+pub const P_GROWTH_CAP: f64 = 1e3;
 
 impl Learner for Valid<ElmParams> {
     type Model = Elm;
@@ -374,6 +386,22 @@ impl Elm {
     /// `λ / (λ + w q)` is the share it leaves to a residual model.
     pub fn leverages(&self) -> &[f64] {
         &self.scratch.leverage
+    }
+
+    /// λ of the next update: the settings' forgetting factor while `P`'s scale is below
+    /// [`P_GROWTH_CAP`]` / ε`, 1 from there on.
+    pub fn forgetting_now(&self) -> f64 {
+        if self.p_scale * self.params.epsilon < P_GROWTH_CAP {
+            self.params.forgetting
+        } else {
+            1.0
+        }
+    }
+
+    /// λ of the latest [`InverseModel::learn`] call (0 before the first call, also after a
+    /// resume): what the update divided `P` by, for a residual model's gate.
+    pub fn last_forgetting(&self) -> f64 {
+        self.scratch.lambda
     }
 
     /// `g(x_k)` into `y` for the input `x_k = samples.input(k)` of the latest

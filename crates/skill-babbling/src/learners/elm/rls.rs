@@ -12,7 +12,7 @@ impl Elm {
     /// The per-sample update: u = P̂ h, then rank-one downdates of `P̂` and `W_out`.
     pub(super) fn learn_sequential(&mut self, samples: &Samples) {
         let (h, n) = (self.params.hidden, self.output_dim);
-        let lambda = self.params.forgetting;
+        let lambda = self.forgetting_now();
         // Taken out of its box (which keeps its allocation) so that `self` stays borrowable.
         let mut scratch = std::mem::take(&mut *self.scratch);
         let Scratch {
@@ -63,6 +63,7 @@ impl Elm {
             self.p_scale = c / lambda;
             self.renormalise();
         }
+        scratch.lambda = lambda;
         *self.scratch = scratch;
     }
 
@@ -78,7 +79,7 @@ impl Elm {
     /// dot products and as many vector updates, took about 3.6 µs of a 10-joint episode.)
     pub(super) fn learn_batch(&mut self, samples: &Samples) {
         let (h, nout, r) = (self.params.hidden, self.output_dim, samples.len());
-        let lambda = self.params.forgetting;
+        let lambda = self.forgetting_now();
         let c = self.p_scale;
         // Taken out of its box (which keeps its allocation) so that `self` stays borrowable.
         let mut scratch = std::mem::take(&mut *self.scratch);
@@ -181,6 +182,7 @@ impl Elm {
         times(z, u, t, h, r, r);
         symmetric_rank_update(&mut self.p, z, r, -1.0 / c);
         self.p_scale = c * inv_lam;
+        scratch.lambda = lambda;
         *self.scratch = scratch;
         self.renormalise();
     }
@@ -351,6 +353,42 @@ mod tests {
                     "P lost its symmetry"
                 );
             }
+        }
+    }
+
+    /// Forgetting pauses once `P`'s scale reaches [`super::super::P_GROWTH_CAP`] / ε: samples
+    /// from a small region (most directions never excited) with the strongest forgetting
+    /// allowed, 10⁵ of them, would grow it by e¹⁰; it stops at the cap, and the model stays
+    /// finite with non-negative leverages.
+    #[test]
+    fn forgetting_pauses_at_the_cap() {
+        use super::super::P_GROWTH_CAP;
+        for update in [RlsUpdate::Batch, RlsUpdate::Sequential] {
+            let params = ElmParams {
+                hidden: 20,
+                forgetting: 1.0 - 1e-4,
+                update,
+                ..ElmParams::default()
+            };
+            let mut model = elm(params.clone());
+            let mut rng = BabbleRng::seed_from_u64(4);
+            for _ in 0..10_000 {
+                let mut b = Samples::new(2, 3);
+                for _ in 0..10 {
+                    let x = [rng.random_range(0.1..0.12), rng.random_range(-0.1..-0.08)];
+                    b.push(&x, &[x[0], x[1], 0.5], 1.0);
+                }
+                model.learn(&b);
+                assert!(model.leverages().iter().all(|&q| q >= 0.0), "{update:?}");
+            }
+            let growth = model.p_scale * params.epsilon;
+            let limit = P_GROWTH_CAP / params.forgetting.powi(10);
+            assert!(
+                (P_GROWTH_CAP..=limit).contains(&growth),
+                "{update:?}: c ε = {growth:e}"
+            );
+            assert!(model.is_finite());
+            assert_eq!(model.last_forgetting(), 1.0);
         }
     }
 
