@@ -276,16 +276,7 @@ pub fn episodes_until(
     runs: &[PathBuf],
     reached: impl Fn(&Evaluation) -> bool,
 ) -> Result<Threshold> {
-    let mut per_trial = Vec::new();
-    for dir in runs {
-        per_trial.push(
-            trials::evaluations(dir)?
-                .iter()
-                .find(|(e, _)| reached(e))
-                .map(|(e, _)| e.episode),
-        );
-    }
-    Ok(Threshold::of(per_trial))
+    per_run(runs, |evals| evals.iter().find(|(e, _)| reached(e)))
 }
 
 /// For each run folder in `runs`, the first evaluated episode from which on `reached` holds at
@@ -295,15 +286,23 @@ pub fn episodes_until_settled(
     runs: &[PathBuf],
     reached: impl Fn(&Evaluation) -> bool,
 ) -> Result<Threshold> {
-    let mut per_trial = Vec::new();
-    for dir in runs {
-        let evals = trials::evaluations(dir)?;
-        let from = match evals.iter().rposition(|(e, _)| !reached(e)) {
+    per_run(runs, |evals| {
+        match evals.iter().rposition(|(e, _)| !reached(e)) {
             None => evals.first(),
             Some(i) => evals.get(i + 1),
-        };
-        per_trial.push(from.map(|(e, _)| e.episode));
-    }
+        }
+    })
+}
+
+/// The episode of the evaluation that `pick` chooses in each run folder's log, and their spread.
+fn per_run(
+    runs: &[PathBuf],
+    pick: impl Fn(&[(Evaluation, usize)]) -> Option<&(Evaluation, usize)>,
+) -> Result<Threshold> {
+    let per_trial = runs
+        .iter()
+        .map(|dir| Ok(pick(&trials::evaluations(dir)?).map(|(e, _)| e.episode)))
+        .collect::<Result<Vec<_>>>()?;
     Ok(Threshold::of(per_trial))
 }
 

@@ -410,18 +410,35 @@ impl TryFrom<Vec<f64>> for LineMatrix {
 /// then at the machine's measured multiply-add peak of about 52-62 GFLOP/s on one core).
 pub(super) fn symmetric_times(u: &mut [f64], p: &LineMatrix, x: &[f64], r: usize, alpha: f64) {
     let h = p.dim();
-    assert!(x.len() == h * r && u.len() == h * r);
+    strided_times(u, p.as_slice(), p.ld(), x, h, h, r, alpha);
+}
+
+/// `U = α A X` for the column-major m × k matrix `A` with leading dimension `lda ≥ m` and the
+/// k × n matrix `X` (`U` m × n): AVX-512's panel kernel where the CPU has it, faer elsewhere.
+#[allow(clippy::too_many_arguments)]
+fn strided_times(
+    u: &mut [f64],
+    a: &[f64],
+    lda: usize,
+    x: &[f64],
+    m: usize,
+    k: usize,
+    n: usize,
+    alpha: f64,
+) {
+    assert!(x.len() == k * n && u.len() == m * n && lda >= m);
+    assert!(k == 0 || a.len() >= lda * (k - 1) + m);
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx512f") {
         // SAFETY: the CPU supports AVX-512F (checked just above) and the slices have the
-        // lengths the kernel reads and writes (asserted above; `P` holds H columns of `ld`).
-        return unsafe { avx512::product(u, p.as_slice(), p.ld(), x, h, h, r, alpha, false) };
+        // lengths the kernel reads and writes (asserted above).
+        return unsafe { avx512::product(u, a, lda, x, m, k, n, alpha) };
     }
     matmul(
-        MatMut::from_column_major_slice_mut(u, h, r),
+        MatMut::from_column_major_slice_mut(u, m, n),
         Accum::Replace,
-        MatRef::from_column_major_slice_with_stride(p.as_slice(), h, h, p.ld()),
-        MatRef::from_column_major_slice(x, h, r),
+        MatRef::from_column_major_slice_with_stride(a, m, k, lda),
+        MatRef::from_column_major_slice(x, k, n),
         alpha,
         Par::Seq,
     );
@@ -548,21 +565,8 @@ fn rows_times_lanes(out: &mut [f64], op: Rows<'_>, add: bool) {
 /// of [`symmetric_times`] (faer's setup and packing outweigh 25 000 multiply-adds), elsewhere
 /// with faer.
 pub(super) fn times(z: &mut [f64], a: &[f64], x: &[f64], m: usize, k: usize, n: usize) {
-    assert!(z.len() == m * n && a.len() == m * k && x.len() == k * n);
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx512f") {
-        // SAFETY: the CPU supports AVX-512F (checked just above) and the slices have the
-        // lengths the kernel reads and writes (asserted above).
-        return unsafe { avx512::product(z, a, m, x, m, k, n, 1.0, false) };
-    }
-    matmul(
-        MatMut::from_column_major_slice_mut(z, m, n),
-        Accum::Replace,
-        MatRef::from_column_major_slice(a, m, k),
-        MatRef::from_column_major_slice(x, k, n),
-        1.0,
-        Par::Seq,
-    );
+    assert_eq!(a.len(), m * k);
+    strided_times(z, a, m, x, m, k, n, 1.0);
 }
 
 /// `P ← P + α Z Zᵀ` for the symmetric H × H matrix `P` and the H × R matrix `Z` (column-major):
@@ -638,7 +642,7 @@ mod avx512 {
     /// per panel.
     const PANEL: usize = 12;
 
-    /// `U[:, ..NC] = α A X[:, ..NC]` (or `U + α A X` with `add`) for the m × k matrix `A`
+    /// `U[:, ..NC] = α A X[:, ..NC]` for the m × k matrix `A`
     /// with leading dimension `lda` and the leading dimensions `ldx`, `ldu` of `X` and `U`.
     ///
     /// # Safety
@@ -657,7 +661,6 @@ mod avx512 {
         x: *const f64,
         ldx: usize,
         alpha: f64,
-        add: bool,
     ) {
         // SAFETY (whole body): every access of `a` and `u` is a masked load or store whose
         // enabled lanes are rows < m of a column < k (of `a`) or < NC (of `u`), and `x` is
@@ -684,12 +687,7 @@ mod avx512 {
                 }
                 for c in 0..NC {
                     let out = u.wrapping_add(i0 + c * ldu);
-                    let (mut r0, mut r1) = (_mm512_mul_pd(va, acc0[c]), _mm512_mul_pd(va, acc1[c]));
-                    if add {
-                        // As faer: U + α · sum.
-                        r0 = _mm512_add_pd(_mm512_maskz_loadu_pd(m0, out), r0);
-                        r1 = _mm512_add_pd(_mm512_maskz_loadu_pd(m1, out.wrapping_add(8)), r1);
-                    }
+                    let (r0, r1) = (_mm512_mul_pd(va, acc0[c]), _mm512_mul_pd(va, acc1[c]));
                     _mm512_mask_storeu_pd(out, m0, r0);
                     _mm512_mask_storeu_pd(out.wrapping_add(8), m1, r1);
                 }
@@ -698,7 +696,7 @@ mod avx512 {
         }
     }
 
-    /// `U = α A X` or `U + α A X` (column-major, `U` m × n with leading dimension m, `A` m × k
+    /// `U = α A X` (column-major, `U` m × n with leading dimension m, `A` m × k
     /// with leading dimension `lda`, `X` k × n) by panels of at most `PANEL` columns.
     ///
     /// # Safety
@@ -716,7 +714,6 @@ mod avx512 {
         k: usize,
         n: usize,
         alpha: f64,
-        add: bool,
     ) {
         let mut c0 = 0;
         while c0 < n {
@@ -726,18 +723,18 @@ mod avx512 {
             // guarantees the CPU feature and the lengths.
             unsafe {
                 match nc {
-                    1 => panel::<1>(u, m, a, lda, m, k, x, k, alpha, add),
-                    2 => panel::<2>(u, m, a, lda, m, k, x, k, alpha, add),
-                    3 => panel::<3>(u, m, a, lda, m, k, x, k, alpha, add),
-                    4 => panel::<4>(u, m, a, lda, m, k, x, k, alpha, add),
-                    5 => panel::<5>(u, m, a, lda, m, k, x, k, alpha, add),
-                    6 => panel::<6>(u, m, a, lda, m, k, x, k, alpha, add),
-                    7 => panel::<7>(u, m, a, lda, m, k, x, k, alpha, add),
-                    8 => panel::<8>(u, m, a, lda, m, k, x, k, alpha, add),
-                    9 => panel::<9>(u, m, a, lda, m, k, x, k, alpha, add),
-                    10 => panel::<10>(u, m, a, lda, m, k, x, k, alpha, add),
-                    11 => panel::<11>(u, m, a, lda, m, k, x, k, alpha, add),
-                    _ => panel::<PANEL>(u, m, a, lda, m, k, x, k, alpha, add),
+                    1 => panel::<1>(u, m, a, lda, m, k, x, k, alpha),
+                    2 => panel::<2>(u, m, a, lda, m, k, x, k, alpha),
+                    3 => panel::<3>(u, m, a, lda, m, k, x, k, alpha),
+                    4 => panel::<4>(u, m, a, lda, m, k, x, k, alpha),
+                    5 => panel::<5>(u, m, a, lda, m, k, x, k, alpha),
+                    6 => panel::<6>(u, m, a, lda, m, k, x, k, alpha),
+                    7 => panel::<7>(u, m, a, lda, m, k, x, k, alpha),
+                    8 => panel::<8>(u, m, a, lda, m, k, x, k, alpha),
+                    9 => panel::<9>(u, m, a, lda, m, k, x, k, alpha),
+                    10 => panel::<10>(u, m, a, lda, m, k, x, k, alpha),
+                    11 => panel::<11>(u, m, a, lda, m, k, x, k, alpha),
+                    _ => panel::<PANEL>(u, m, a, lda, m, k, x, k, alpha),
                 }
             }
             c0 += nc;

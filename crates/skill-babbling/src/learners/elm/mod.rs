@@ -220,8 +220,8 @@ impl TryFrom<ElmFile> for Elm {
 struct Scratch {
     /// H × R, column-major: the hidden activations of an episode's samples.
     hm: Vec<f64>,
-    /// H × R: `P H`, turned in place into the vectors `v_k` and then `Z`.
-    v: Vec<f64>,
+    /// H × R, column-major: `U = P H` (the vectors `v_k` are its combinations, see `t`).
+    u_mat: Vec<f64>,
     /// R × N: the residuals.
     e: Vec<f64>,
     /// R: the gains `β_k`.

@@ -85,7 +85,7 @@ impl Elm {
         let mut scratch = std::mem::take(&mut *self.scratch);
         let Scratch {
             hm,
-            v: u,
+            u_mat: u,
             e,
             beta,
             step,
