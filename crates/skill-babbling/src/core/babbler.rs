@@ -341,7 +341,6 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
         let seed_index = self.selection.select(&self.workspace, &mut self.rng);
         self.workspace.visit(seed_index);
         let seed = self.workspace.prototype(seed_index).to_vec();
-        let seed_action = self.model.predict(&seed);
 
         let mut targets = Rows::zeros(r, m);
         for i in 0..r {
@@ -350,10 +349,17 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
                 *t = c + self.params.sigma_task * z;
             }
         }
+        // The seed's and the R targets' predictions in one batch (they draw nothing, and a
+        // row's prediction does not depend on its batch), then the noise in row order. A
+        // lone prediction waits on its sums' latency: batched, the seed's cost little.
+        let mut xs = Vec::with_capacity((r + 1) * m);
+        xs.extend_from_slice(&seed);
+        xs.extend_from_slice(targets.as_slice());
+        let mut ys = vec![0.0; (r + 1) * n];
+        self.model.predict_rows_into(&xs, &mut ys);
+        let seed_action = ys[..n].to_vec();
         let mut actions = Rows::zeros(r, n);
-        // All R predictions first (they draw nothing), then the noise in row order.
-        self.model
-            .predict_rows_into(targets.as_slice(), actions.as_mut_slice());
+        actions.as_mut_slice().copy_from_slice(&ys[n..]);
         for i in 0..r {
             let y = actions.row_mut(i);
             self.noise.perturb(y, &mut self.rng);

@@ -1,5 +1,4 @@
-//! The ELM's numeric kernels: dot products (one vector against many columns, several vectors at
-//! once), the hidden layer (weighted sum and sigmoid, with its exponential), the matrix `P` with
+//! The ELM's numeric kernels: dot products (one pair of vectors, or many pairs at once), the hidden layer (weighted sum and sigmoid, with its exponential), the matrix `P` with
 //! cache-line-aligned columns and the two passes of the batch RLS update over it (`U = α P X`
 //! and the symmetric rank-R downdate of `P`), and the clearing of the vector registers' upper
 //! halves after wide kernels.
@@ -12,8 +11,8 @@ use faer::linalg::matmul::matmul;
 use faer::linalg::matmul::triangular::{self, BlockStructure};
 use faer::{Accum, MatMut, MatRef, Par};
 
-/// Partial sums of [`dot`]: as many as an AVX-512 vector has lanes, so that [`multi_dot`]
-/// needs one multiplication and one addition per column and 8 values (four sums took twice the
+/// Partial sums of [`dot`]: as many as an AVX-512 vector has lanes, so that [`gram_upper`]
+/// needs one multiplication and one addition per pair and 8 values (four sums took twice the
 /// instructions with AVX-512; the predictions' read-out was about 5 % of a 10-joint episode).
 const SUMS: usize = 8;
 
@@ -59,96 +58,107 @@ pub(super) fn all_finite(v: &[f64]) -> bool {
     !bad.contains(&true) && tail.iter().all(|x| x.is_finite())
 }
 
-/// `out[j] = dot(x_j, y)` for the columns `x_j` of the column-major `len(y) × out.len()`
-/// matrix `x`: the same bits as [`dot`] per column, several columns at a time.
+/// `g[i + k · r] = dot(u_i, h_k)` for `i ≤ k < r`, with `u_i` and `h_k` the columns of the
+/// column-major `n × r` matrices `u` and `hm`: the upper triangle of the batch RLS update's
+/// `G = Uᵀ H`, each entry with the bits of [`dot`] (entries below the diagonal are left as
+/// they are).
 ///
-/// A single [`dot`] waits on its additions' latency (with four sums, 62 dependent steps at
-/// H = 250 took 71 ns); eight interleaved ones fill the pipeline. Used for the batch RLS
-/// update's `G = Uᵀ H`.
-pub(super) fn multi_dot(x: &[f64], y: &[f64], out: &mut [f64]) {
-    multi_dot_rows(x, y, y.len(), out)
-}
-
-/// [`multi_dot`] for several vectors `y_t` of `n` values (the K columns of the column-major
-/// n × K matrix `ys`): row t of the row-major K × `cols` matrix `out` is `multi_dot(x, y_t)`.
-/// Each block of up to 8 columns of `x` is taken for every `y_t` in turn, so that it is read
-/// from memory once.
-pub(super) fn multi_dot_rows(x: &[f64], ys: &[f64], n: usize, out: &mut [f64]) {
+/// The pairs `(i, k)` are taken 16 at a time, their sums interleaved: one [`dot`] waits on its
+/// additions' latency, and the per-k dot products of the columns `u_0..=u_k` (1 to 10 of
+/// them) left most of the pipeline empty for small k (about 2.4 µs of a 10-joint episode).
+pub(super) fn gram_upper(u: &[f64], hm: &[f64], n: usize, r: usize, g: &mut [f64]) {
+    assert!(u.len() == n * r && hm.len() == n * r && g.len() == r * r);
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512f") {
             // SAFETY: the CPU supports AVX-512F, checked just above.
-            return unsafe { multi_dot_avx512(x, ys, n, out) };
+            return unsafe { gram_upper_avx512(u, hm, n, r, g) };
         }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2, checked just above.
-            return unsafe { multi_dot_avx2(x, ys, n, out) };
+            return unsafe { gram_upper_avx2(u, hm, n, r, g) };
         }
     }
-    multi_dot_loop(x, ys, n, out)
+    gram_upper_loop(u, hm, n, r, g)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-fn multi_dot_avx512(x: &[f64], ys: &[f64], n: usize, out: &mut [f64]) {
-    multi_dot_loop(x, ys, n, out)
+fn gram_upper_avx512(u: &[f64], hm: &[f64], n: usize, r: usize, g: &mut [f64]) {
+    gram_upper_with(u, hm, n, r, g, |u, hm, n, at, out| {
+        // SAFETY: this function runs only where the CPU has AVX-512F (see `gram_upper`), and
+        // `gram_upper` asserted the lengths of `u` and `hm` that `at`'s pairs index.
+        unsafe { avx512::pair_dots(u, hm, n, at, out) }
+    })
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn multi_dot_avx2(x: &[f64], ys: &[f64], n: usize, out: &mut [f64]) {
-    multi_dot_loop(x, ys, n, out)
+fn gram_upper_avx2(u: &[f64], hm: &[f64], n: usize, r: usize, g: &mut [f64]) {
+    gram_upper_loop(u, hm, n, r, g)
 }
 
+/// How many of [`gram_upper`]'s pairs are summed together: 16 accumulators of 8 lanes.
+const PAIRS: usize = 16;
+
 #[inline(always)]
-fn multi_dot_loop(x: &[f64], ys: &[f64], n: usize, out: &mut [f64]) {
-    let k = ys.len() / n.max(1);
-    let cols = out.len() / k.max(1);
-    assert!(ys.len() == n * k && out.len() == k * cols && x.len() == n * cols);
-    let mut j = 0;
-    while j < cols {
-        let width = match cols - j {
-            1 => 1,
-            2 | 3 => 2,
-            4..=7 => 4,
-            _ => 8,
-        };
-        let block = &x[j * n..(j + width) * n];
-        for (y, row) in ys
-            .chunks_exact(n.max(1))
-            .zip(out.chunks_exact_mut(cols.max(1)))
-        {
-            let o = &mut row[j..j + width];
-            match width {
-                1 => dots::<1>(block, y, o),
-                2 => dots::<2>(block, y, o),
-                4 => dots::<4>(block, y, o),
-                _ => dots::<8>(block, y, o),
-            }
+fn gram_upper_loop(u: &[f64], hm: &[f64], n: usize, r: usize, g: &mut [f64]) {
+    gram_upper_with(u, hm, n, r, g, |u, hm, n, at, out| {
+        pair_dots::<PAIRS>(u, hm, n, at, out)
+    })
+}
+
+/// [`gram_upper`] with `dots(u, hm, n, at, out)` summing the pairs of one chunk.
+#[inline(always)]
+fn gram_upper_with(
+    u: &[f64],
+    hm: &[f64],
+    n: usize,
+    r: usize,
+    g: &mut [f64],
+    mut dots: impl FnMut(&[f64], &[f64], usize, &[(usize, usize); PAIRS], &mut [f64; PAIRS]),
+) {
+    let pairs: Vec<(usize, usize)> = (0..r).flat_map(|k| (0..=k).map(move |i| (i, k))).collect();
+    for chunk in pairs.chunks(PAIRS) {
+        // The last chunk repeats its last pair; repeats are not stored.
+        let at: [(usize, usize); PAIRS] = std::array::from_fn(|p| chunk[p.min(chunk.len() - 1)]);
+        let mut sums = [0.0; PAIRS];
+        dots(u, hm, n, &at, &mut sums);
+        for (&(i, k), s) in chunk.iter().zip(&sums) {
+            g[i + k * r] = *s;
         }
-        j += width;
     }
 }
 
-/// `K` of [`multi_dot`]'s columns, each summed exactly as [`dot`] sums.
+/// `out[p] = dot(u_i, h_k)` for the `P` pairs `(i, k)` of `at`, summed together.
 #[inline(always)]
-fn dots<const K: usize>(x: &[f64], y: &[f64], out: &mut [f64]) {
-    let n = y.len();
-    let cols: [&[f64]; K] = std::array::from_fn(|c| &x[c * n..(c + 1) * n]);
-    let mut acc = [[0.0; SUMS]; K];
+fn pair_dots<const P: usize>(
+    u: &[f64],
+    hm: &[f64],
+    n: usize,
+    at: &[(usize, usize); PAIRS],
+    out: &mut [f64; PAIRS],
+) {
+    let xs: [&[f64]; P] = std::array::from_fn(|p| &u[at[p].0 * n..(at[p].0 + 1) * n]);
+    let ys: [&[f64]; P] = std::array::from_fn(|p| &hm[at[p].1 * n..(at[p].1 + 1) * n]);
+    let mut acc = [[0.0; SUMS]; P];
     let body = n - n % SUMS;
     for t in (0..body).step_by(SUMS) {
-        let yt: &[f64; SUMS] = y[t..t + SUMS].try_into().expect("SUMS values");
-        for (a, col) in acc.iter_mut().zip(&cols) {
-            let xt: &[f64; SUMS] = col[t..t + SUMS].try_into().expect("SUMS values");
-            for i in 0..SUMS {
-                a[i] += xt[i] * yt[i];
+        for p in 0..P {
+            let xt: &[f64; SUMS] = xs[p][t..t + SUMS].try_into().expect("SUMS values");
+            let yt: &[f64; SUMS] = ys[p][t..t + SUMS].try_into().expect("SUMS values");
+            for l in 0..SUMS {
+                acc[p][l] += xt[l] * yt[l];
             }
         }
     }
-    for ((o, a), col) in out.iter_mut().zip(&acc).zip(&cols) {
-        let tail: f64 = col[body..].iter().zip(&y[body..]).map(|(x, y)| x * y).sum();
-        *o = combine(a) + tail;
+    for p in 0..P {
+        let tail: f64 = xs[p][body..]
+            .iter()
+            .zip(&ys[p][body..])
+            .map(|(x, y)| x * y)
+            .sum();
+        out[p] = combine(&acc[p]) + tail;
     }
 }
 
@@ -179,10 +189,79 @@ pub(super) fn hidden_layer(out: &mut [f64], bias: &[f64], w: &[f64], x: &[f64]) 
     hidden_loop(out, bias, w, x)
 }
 
+/// [`hidden_loop`] in AVX-512 intrinsics, operation for operation (the same bits), with two
+/// changes the compiler does not make: the weighted sum stays in registers instead of passing
+/// over `out` once per input, and the table of `2^(j/32)` lives in four registers, read by
+/// two-register permutes instead of a gather (gathers are slow on this project's machine).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 fn hidden_avx512(out: &mut [f64], bias: &[f64], w: &[f64], x: &[f64]) {
-    hidden_loop(out, bias, w, x)
+    use std::arch::x86_64::*;
+    let h = out.len();
+    assert!(bias.len() == h && w.len() == h * x.len());
+    let table: [f64; 32] = std::array::from_fn(|j| f64::from_bits(EXP_TABLE[j]));
+    // SAFETY (whole block): loads and stores are masked to indices < h of `out`, `bias` and
+    // each input's column of `w` (asserted above); disabled lanes touch no memory, and
+    // their addresses are formed with `wrapping_add`. `table` holds 32 values.
+    unsafe {
+        let tp = table.as_ptr();
+        let (t0, t1, t2, t3) = (
+            _mm512_loadu_pd(tp),
+            _mm512_loadu_pd(tp.add(8)),
+            _mm512_loadu_pd(tp.add(16)),
+            _mm512_loadu_pd(tp.add(24)),
+        );
+        let lo = _mm512_set1_pd(-700.0);
+        let hi = _mm512_set1_pd(700.0);
+        let shift = _mm512_set1_pd(EXP_SHIFT);
+        let log2e32 = _mm512_set1_pd(32.0 * std::f64::consts::LOG2_E);
+        let ln2_hi = _mm512_set1_pd(EXP_LN2_HI);
+        let ln2_lo = _mm512_set1_pd(EXP_LN2_LO);
+        let one = _mm512_set1_pd(1.0);
+        let sign = _mm512_castpd_si512(_mm512_set1_pd(-0.0));
+        let fact: [__m512d; 7] = std::array::from_fn(|i| _mm512_set1_pd(EXP_INV_FACT[i]));
+        let mut i = 0;
+        while i < h {
+            let m = if h - i >= 8 {
+                0xFF
+            } else {
+                ((1u16 << (h - i)) - 1) as __mmask8
+            };
+            let mut a = _mm512_maskz_loadu_pd(m, bias.as_ptr().wrapping_add(i));
+            for (col, &xi) in w.chunks_exact(h.max(1)).zip(x) {
+                let wk = _mm512_maskz_loadu_pd(m, col.as_ptr().wrapping_add(i));
+                a = _mm512_add_pd(a, _mm512_mul_pd(wk, _mm512_set1_pd(xi)));
+            }
+            // exp_bounded(clamp(−a)), as written there; max/min return their second operand
+            // when either is NaN, as `clamp` keeps NaN.
+            let v = _mm512_min_pd(
+                hi,
+                _mm512_max_pd(
+                    lo,
+                    _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(a), sign)),
+                ),
+            );
+            let t = _mm512_fmadd_pd(v, log2e32, shift);
+            let n = _mm512_sub_pd(t, shift);
+            let r = _mm512_fnmadd_pd(n, ln2_lo, _mm512_fnmadd_pd(n, ln2_hi, v));
+            let mut p = fact[6];
+            for c in fact[..6].iter().rev() {
+                p = _mm512_fmadd_pd(p, r, *c);
+            }
+            let bits = _mm512_castpd_si512(t);
+            let j = _mm512_and_si512(bits, _mm512_set1_epi64(31));
+            let low = _mm512_permutex2var_pd(t0, j, t1);
+            let high = _mm512_permutex2var_pd(t2, j, t3);
+            let upper = _mm512_test_epi64_mask(j, _mm512_set1_epi64(16));
+            let fraction = _mm512_mask_blend_pd(upper, low, high);
+            let q = _mm512_add_epi64(_mm512_srli_epi64::<5>(bits), _mm512_set1_epi64(1023));
+            let scale = _mm512_castsi512_pd(_mm512_slli_epi64::<52>(q));
+            let e = _mm512_mul_pd(_mm512_mul_pd(p, fraction), scale);
+            let sig = _mm512_div_pd(one, _mm512_add_pd(one, e));
+            _mm512_mask_storeu_pd(out.as_mut_ptr().wrapping_add(i), m, sig);
+            i += 8;
+        }
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -230,70 +309,74 @@ fn sigmoid_loop(a: &mut [f64]) {
 /// `(1, 2]` (`σ` from `e^{−|a|}`) was no faster (0.64 µs) and less accurate.
 #[inline(always)]
 fn exp_bounded(x: f64) -> f64 {
-    // Adding 1.5·2^52 rounds to an integer held in the low mantissa bits.
-    const SHIFT: f64 = 6_755_399_441_055_744.0;
-    // ln 2 / 32 split so that n · LN2_HI is exact for |n| < 2^21 (as in fdlibm); the division
-    // by 32 is exact.
-    const LN2_HI: f64 = f64::from_bits(0x3FE6_2E42_FEE0_0000) / 32.0;
-    const LN2_LO: f64 = f64::from_bits(0x3DEA_39EF_3579_3C76) / 32.0;
-    // 2^(j/32), j = 0..32, correctly rounded.
-    const TABLE: [u64; 32] = [
-        0x3FF0000000000000,
-        0x3FF059B0D3158574,
-        0x3FF0B5586CF9890F,
-        0x3FF11301D0125B51,
-        0x3FF172B83C7D517B,
-        0x3FF1D4873168B9AA,
-        0x3FF2387A6E756238,
-        0x3FF29E9DF51FDEE1,
-        0x3FF306FE0A31B715,
-        0x3FF371A7373AA9CB,
-        0x3FF3DEA64C123422,
-        0x3FF44E086061892D,
-        0x3FF4BFDAD5362A27,
-        0x3FF5342B569D4F82,
-        0x3FF5AB07DD485429,
-        0x3FF6247EB03A5585,
-        0x3FF6A09E667F3BCD,
-        0x3FF71F75E8EC5F74,
-        0x3FF7A11473EB0187,
-        0x3FF82589994CCE13,
-        0x3FF8ACE5422AA0DB,
-        0x3FF93737B0CDC5E5,
-        0x3FF9C49182A3F090,
-        0x3FFA5503B23E255D,
-        0x3FFAE89F995AD3AD,
-        0x3FFB7F76F2FB5E47,
-        0x3FFC199BDD85529C,
-        0x3FFCB720DCEF9069,
-        0x3FFD5818DCFBA487,
-        0x3FFDFC97337B9B5F,
-        0x3FFEA4AFA2A490DA,
-        0x3FFF50765B6E4540,
-    ];
-    const INV_FACT: [f64; 7] = [
-        1.0,
-        1.0,
-        1.0 / 2.0,
-        1.0 / 6.0,
-        1.0 / 24.0,
-        1.0 / 120.0,
-        1.0 / 720.0,
-    ];
-    let t = x.mul_add(32.0 * std::f64::consts::LOG2_E, SHIFT);
-    let n = t - SHIFT;
-    let r = (-n).mul_add(LN2_LO, (-n).mul_add(LN2_HI, x));
-    let mut p = INV_FACT[6];
-    for c in INV_FACT[..6].iter().rev() {
+    let t = x.mul_add(32.0 * std::f64::consts::LOG2_E, EXP_SHIFT);
+    let n = t - EXP_SHIFT;
+    let r = (-n).mul_add(EXP_LN2_LO, (-n).mul_add(EXP_LN2_HI, x));
+    let mut p = EXP_INV_FACT[6];
+    for c in EXP_INV_FACT[..6].iter().rev() {
         p = p.mul_add(r, *c);
     }
     // The low bits of t's pattern are n (two's complement): its low 5 bits are j, and the
     // next 12 give q, so that q + 1023 is the biased exponent of 2^q.
     let bits = t.to_bits();
-    let fraction = f64::from_bits(TABLE[(bits & 31) as usize]);
+    let fraction = f64::from_bits(EXP_TABLE[(bits & 31) as usize]);
     let scale = f64::from_bits((bits >> 5).wrapping_add(1023) << 52);
     p * fraction * scale
 }
+
+/// [`exp_bounded`]'s shift: adding 1.5·2^52 rounds to an integer held in the low mantissa
+/// bits.
+const EXP_SHIFT: f64 = 6_755_399_441_055_744.0;
+/// ln 2 / 32 split so that n · LN2_HI is exact for |n| < 2^21 (as in fdlibm); the division by
+/// 32 is exact.
+const EXP_LN2_HI: f64 = f64::from_bits(0x3FE6_2E42_FEE0_0000) / 32.0;
+/// The low part of ln 2 / 32.
+const EXP_LN2_LO: f64 = f64::from_bits(0x3DEA_39EF_3579_3C76) / 32.0;
+/// 2^(j/32), j = 0..32, correctly rounded.
+const EXP_TABLE: [u64; 32] = [
+    0x3FF0000000000000,
+    0x3FF059B0D3158574,
+    0x3FF0B5586CF9890F,
+    0x3FF11301D0125B51,
+    0x3FF172B83C7D517B,
+    0x3FF1D4873168B9AA,
+    0x3FF2387A6E756238,
+    0x3FF29E9DF51FDEE1,
+    0x3FF306FE0A31B715,
+    0x3FF371A7373AA9CB,
+    0x3FF3DEA64C123422,
+    0x3FF44E086061892D,
+    0x3FF4BFDAD5362A27,
+    0x3FF5342B569D4F82,
+    0x3FF5AB07DD485429,
+    0x3FF6247EB03A5585,
+    0x3FF6A09E667F3BCD,
+    0x3FF71F75E8EC5F74,
+    0x3FF7A11473EB0187,
+    0x3FF82589994CCE13,
+    0x3FF8ACE5422AA0DB,
+    0x3FF93737B0CDC5E5,
+    0x3FF9C49182A3F090,
+    0x3FFA5503B23E255D,
+    0x3FFAE89F995AD3AD,
+    0x3FFB7F76F2FB5E47,
+    0x3FFC199BDD85529C,
+    0x3FFCB720DCEF9069,
+    0x3FFD5818DCFBA487,
+    0x3FFDFC97337B9B5F,
+    0x3FFEA4AFA2A490DA,
+    0x3FFF50765B6E4540,
+];
+/// 1 / k!, k = 0..=6: the Taylor coefficients of `e^r`.
+const EXP_INV_FACT: [f64; 7] = [
+    1.0,
+    1.0,
+    1.0 / 2.0,
+    1.0 / 6.0,
+    1.0 / 24.0,
+    1.0 / 120.0,
+    1.0 / 720.0,
+];
 
 /// An n × n column-major matrix whose columns start on 64-byte boundaries (a cache line, one
 /// AVX-512 vector): column j begins at `j · ld` with `ld` = n rounded up to 8, so that the
@@ -510,8 +593,11 @@ pub(super) fn rows_times(out: &mut [f64], op: Rows<'_>, add: bool) {
     assert!(op.kdim == 0 || op.c.len() > (rows - 1) * op.ct + (op.kdim - 1) * op.ck);
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU supports AVX-512F (checked just above); the lengths are asserted.
+        if std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512vl")
+        {
+            // SAFETY: the CPU supports AVX-512F and VL (checked just above); the lengths are
+            // asserted.
             return unsafe { avx512::rows_times(out, op, add) };
         }
         if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
@@ -742,20 +828,26 @@ mod avx512 {
     }
 
     /// See [`super::rows_times`]: blocks of up to 8 vectors (64 outputs) by groups of rows,
-    /// as many as keep 24 accumulators or fewer in registers.
+    /// as many as keep 24 accumulators or fewer in registers. A last vector of at most 4
+    /// outputs is a 256-bit one: this project's AVX-512 machine (AMD Zen 4) runs every
+    /// 512-bit operation as two 256-bit halves whatever its mask, so the planar arm's 10
+    /// outputs cost 1.5 vectors instead of 2 (same bits: each lane's chain is the same).
     ///
     /// # Safety
     ///
-    /// The CPU must support AVX-512F; `out.len() = rows · n`, `b.len() ≥ kdim · n`, and
-    /// `c` holds index `(rows − 1) · ct + (kdim − 1) · ck`.
-    #[target_feature(enable = "avx512f")]
+    /// The CPU must support AVX-512F and AVX-512VL; `out.len() = rows · n`,
+    /// `b.len() ≥ kdim · n`, and `c` holds index `(rows − 1) · ct + (kdim − 1) · ck`.
+    #[target_feature(enable = "avx512f,avx512vl")]
     pub(super) unsafe fn rows_times(out: &mut [f64], op: super::Rows<'_>, add: bool) {
         let n = op.n;
         let rows = out.len() / n;
         let out = out.as_mut_ptr();
         let mut o0 = 0;
         while o0 < n {
-            let vb = (n - o0).div_ceil(8).min(8);
+            let left_out = n - o0;
+            let vb = left_out.div_ceil(8).min(8);
+            // Whether the block's last vector holds at most 4 outputs.
+            let half = left_out <= 64 && left_out - 8 * (vb - 1) <= 4;
             let mut t0 = 0;
             while t0 < rows {
                 let left = rows - t0;
@@ -764,10 +856,11 @@ mod avx512 {
                     // Groups of T rows while at least T are left; then, for one or two
                     // vectors of outputs, groups of 4 (their 4 · V sums still fill the
                     // pipeline, and a group of 8 for the last 3 of 11 rows did twice the
-                    // work); then single rows.
+                    // work); then single rows. `$f` full vectors, `$h` a half one after them.
                     macro_rules! call {
-                        ($v:literal, $t:literal) => {{
-                            let g = if left >= $t || ($v > 2 && left > 1) {
+                        ($f:literal, $h:literal, $t:literal) => {{
+                            let v = $f + $h as usize;
+                            let g = if left >= $t || (v > 2 && left > 1) {
                                 $t
                             } else if left > 1 {
                                 4
@@ -776,22 +869,32 @@ mod avx512 {
                             };
                             let count = left.min(g);
                             match g {
-                                1 => rows_block::<$v, 1>(out, &op, o0, t0, 1, add),
-                                4 if $t != 4 => rows_block::<$v, 4>(out, &op, o0, t0, count, add),
-                                _ => rows_block::<$v, $t>(out, &op, o0, t0, count, add),
+                                1 => rows_block::<$f, $h, 1>(out, &op, o0, t0, 1, add),
+                                4 if $t != 4 => {
+                                    rows_block::<$f, $h, 4>(out, &op, o0, t0, count, add)
+                                }
+                                _ => rows_block::<$f, $h, $t>(out, &op, o0, t0, count, add),
                             }
                             count
                         }};
                     }
-                    match vb {
-                        1 => call!(1, 8),
-                        2 => call!(2, 8),
-                        3 => call!(3, 6),
-                        4 => call!(4, 5),
-                        5 => call!(5, 4),
-                        6 => call!(6, 3),
-                        7 => call!(7, 3),
-                        _ => call!(8, 3),
+                    match (vb, half) {
+                        (1, true) => call!(0, true, 8),
+                        (1, false) => call!(1, false, 8),
+                        (2, true) => call!(1, true, 8),
+                        (2, false) => call!(2, false, 8),
+                        (3, true) => call!(2, true, 6),
+                        (3, false) => call!(3, false, 6),
+                        (4, true) => call!(3, true, 5),
+                        (4, false) => call!(4, false, 5),
+                        (5, true) => call!(4, true, 4),
+                        (5, false) => call!(5, false, 4),
+                        (6, true) => call!(5, true, 3),
+                        (6, false) => call!(6, false, 3),
+                        (7, true) => call!(6, true, 3),
+                        (7, false) => call!(7, false, 3),
+                        (_, true) => call!(7, true, 3),
+                        _ => call!(8, false, 3),
                     }
                 };
                 t0 += done;
@@ -801,14 +904,15 @@ mod avx512 {
     }
 
     /// Rows `t0..t0 + count` (count ≤ T; rows past them repeat the last one and are not
-    /// stored), outputs `o0..o0 + 8 V` (masked at n).
+    /// stored), outputs `o0..o0 + 8 F` in 512-bit vectors (masked at n) and, with `HALF`,
+    /// the next at most 4 in a 256-bit one.
     ///
     /// # Safety
     ///
-    /// AVX-512F; as [`rows_times`], with `t0 + count ≤ rows` and `o0 < n`.
+    /// AVX-512F and AVX-512VL; as [`rows_times`], with `t0 + count ≤ rows` and `o0 < n`.
     #[inline]
-    #[target_feature(enable = "avx512f")]
-    unsafe fn rows_block<const V: usize, const T: usize>(
+    #[target_feature(enable = "avx512f,avx512vl")]
+    unsafe fn rows_block<const F: usize, const HALF: bool, const T: usize>(
         out: *mut f64,
         op: &super::Rows<'_>,
         o0: usize,
@@ -824,33 +928,105 @@ mod avx512 {
         let (ct, ck, kdim, n) = (op.ct, op.ck, op.kdim, op.n);
         #[allow(unused_unsafe)]
         unsafe {
-            let m: [__mmask8; V] = std::array::from_fn(|v| lanes((n - o0).saturating_sub(8 * v)));
+            let m: [__mmask8; F] = std::array::from_fn(|v| lanes((n - o0).saturating_sub(8 * v)));
+            let mh = lanes((n - o0).saturating_sub(8 * F)) & 0x0F;
             let rows: [usize; T] = std::array::from_fn(|t| t0 + t.min(count - 1));
-            let mut acc = [[_mm512_setzero_pd(); V]; T];
+            let mut acc = [[_mm512_setzero_pd(); F]; T];
+            let mut acch = [_mm256_setzero_pd(); T];
             for k in 0..kdim {
                 let bk = b.wrapping_add(k * n + o0);
-                let mut bv = [_mm512_setzero_pd(); V];
-                for v in 0..V {
+                let mut bv = [_mm512_setzero_pd(); F];
+                for v in 0..F {
                     bv[v] = _mm512_maskz_loadu_pd(m[v], bk.wrapping_add(8 * v));
                 }
+                let bh = if HALF {
+                    _mm256_maskz_loadu_pd(mh, bk.wrapping_add(8 * F))
+                } else {
+                    _mm256_setzero_pd()
+                };
                 for t in 0..T {
-                    let s = _mm512_set1_pd(*c.add(rows[t] * ct + k * ck));
-                    for v in 0..V {
+                    let ctk = *c.add(rows[t] * ct + k * ck);
+                    let s = _mm512_set1_pd(ctk);
+                    for v in 0..F {
                         acc[t][v] = _mm512_fmadd_pd(bv[v], s, acc[t][v]);
+                    }
+                    if HALF {
+                        acch[t] = _mm256_fmadd_pd(bh, _mm512_castpd512_pd256(s), acch[t]);
+                    }
+                }
+            }
+            // With `add`, every row is read before any is written: a row's masked store
+            // overlaps the next row's first vector when n is not a multiple of 8, and a load
+            // after such a store waits until the store has left the core (the read-out step's
+            // 250 rows of 10 outputs spent most of their time there).
+            if add {
+                for t in 0..count {
+                    let row = out.wrapping_add((t0 + t) * n + o0);
+                    for v in 0..F {
+                        let at = row.wrapping_add(8 * v);
+                        acc[t][v] = _mm512_add_pd(_mm512_maskz_loadu_pd(m[v], at), acc[t][v]);
+                    }
+                    if HALF {
+                        let at = row.wrapping_add(8 * F);
+                        acch[t] = _mm256_add_pd(_mm256_maskz_loadu_pd(mh, at), acch[t]);
                     }
                 }
             }
             for t in 0..count {
-                for v in 0..V {
-                    let at = out.wrapping_add((t0 + t) * n + o0 + 8 * v);
-                    let r = if add {
-                        _mm512_add_pd(_mm512_maskz_loadu_pd(m[v], at), acc[t][v])
-                    } else {
-                        acc[t][v]
-                    };
-                    _mm512_mask_storeu_pd(at, m[v], r);
+                let row = out.wrapping_add((t0 + t) * n + o0);
+                for v in 0..F {
+                    _mm512_mask_storeu_pd(row.wrapping_add(8 * v), m[v], acc[t][v]);
+                }
+                if HALF {
+                    _mm256_mask_storeu_pd(row.wrapping_add(8 * F), mh, acch[t]);
                 }
             }
+        }
+    }
+
+    /// See [`super::gram_upper`]: `out[p] = dot(u_i, h_k)` for the pairs `(i, k)` of `at`,
+    /// each lane's sum a multiplication and an addition per step as in [`super::dot`].
+    ///
+    /// # Safety
+    ///
+    /// AVX-512F; `u` and `hm` hold columns of `n` values at every index that `at` names.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn pair_dots(
+        u: &[f64],
+        hm: &[f64],
+        n: usize,
+        at: &[(usize, usize); super::PAIRS],
+        out: &mut [f64; super::PAIRS],
+    ) {
+        const P: usize = super::PAIRS;
+        let xs: [&[f64]; P] = std::array::from_fn(|p| &u[at[p].0 * n..(at[p].0 + 1) * n]);
+        let ys: [&[f64]; P] = std::array::from_fn(|p| &hm[at[p].1 * n..(at[p].1 + 1) * n]);
+        let body = n - n % 8;
+        let mut acc = [_mm512_setzero_pd(); P];
+        // SAFETY: every load reads 8 values below `body ≤ n` of a column of n values.
+        unsafe {
+            let xp: [*const f64; P] = std::array::from_fn(|p| xs[p].as_ptr());
+            let yp: [*const f64; P] = std::array::from_fn(|p| ys[p].as_ptr());
+            let mut t = 0;
+            while t < body {
+                for p in 0..P {
+                    let prod =
+                        _mm512_mul_pd(_mm512_loadu_pd(xp[p].add(t)), _mm512_loadu_pd(yp[p].add(t)));
+                    acc[p] = _mm512_add_pd(acc[p], prod);
+                }
+                t += 8;
+            }
+        }
+        for p in 0..P {
+            let mut lanes = [0.0; 8];
+            // SAFETY: `lanes` holds 8 values.
+            unsafe { _mm512_storeu_pd(lanes.as_mut_ptr(), acc[p]) };
+            let tail: f64 = xs[p][body..]
+                .iter()
+                .zip(&ys[p][body..])
+                .map(|(x, y)| x * y)
+                .sum();
+            out[p] = super::combine(&lanes) + tail;
         }
     }
 
@@ -1182,6 +1358,8 @@ mod tests {
             (250, 10, 77),
             (250, 10, 3),
             (7, 13, 65),
+            (5, 7, 4),
+            (9, 9, 12),
             (3, 1, 1),
             (9, 0, 4),
         ] {
@@ -1234,24 +1412,31 @@ mod tests {
         }
     }
 
-    /// Every column of [`multi_dot`] has the bits of [`dot`], and both are the plain sum to
-    /// rounding.
+    /// Every entry of [`gram_upper`] has the bits of [`dot`], and is the plain sum to
+    /// rounding; entries below the diagonal are not written.
     #[test]
-    fn multi_dot_equals_dot_per_column() {
-        for (n, cols) in [(1, 1), (7, 3), (8, 9), (250, 10), (250, 50), (33, 17)] {
-            let x: Vec<f64> = (0..n * cols)
+    fn gram_upper_equals_dot_per_pair() {
+        for (n, r) in [(1, 1), (7, 3), (8, 9), (250, 10), (250, 20), (33, 17)] {
+            let u: Vec<f64> = (0..n * r)
                 .map(|i| ((i * 37) % 101) as f64 / 50.0 - 1.0)
                 .collect();
-            let y: Vec<f64> = (0..n)
+            let hm: Vec<f64> = (0..n * r)
                 .map(|i| ((i * 13) % 29) as f64 / 14.0 - 1.0)
                 .collect();
-            let mut out = vec![f64::NAN; cols];
-            multi_dot(&x, &y, &mut out);
-            for (j, o) in out.iter().enumerate() {
-                let col = &x[j * n..(j + 1) * n];
-                assert_eq!(o.to_bits(), dot(col, &y).to_bits(), "n = {n}, column {j}");
-                let plain: f64 = col.iter().zip(&y).map(|(a, b)| a * b).sum();
-                assert!((o - plain).abs() <= 1e-13 * (1.0 + plain.abs()));
+            let mut g = vec![f64::NAN; r * r];
+            gram_upper(&u, &hm, n, r, &mut g);
+            for k in 0..r {
+                for i in 0..r {
+                    let got = g[i + k * r];
+                    if i > k {
+                        assert!(got.is_nan());
+                        continue;
+                    }
+                    let (ui, hk) = (&u[i * n..(i + 1) * n], &hm[k * n..(k + 1) * n]);
+                    assert_eq!(got.to_bits(), dot(ui, hk).to_bits(), "n = {n}, ({i}, {k})");
+                    let plain: f64 = ui.iter().zip(hk).map(|(a, b)| a * b).sum();
+                    assert!((got - plain).abs() <= 1e-13 * (1.0 + plain.abs()));
+                }
             }
         }
     }
@@ -1273,30 +1458,6 @@ mod tests {
         assert!(LineMatrix::try_from(vec![0.0; 5]).is_err());
     }
 
-    /// Row t of [`multi_dot_rows`] has the bits of [`multi_dot`] with the vector `y_t`.
-    #[test]
-    fn multi_dot_rows_equals_multi_dot_per_vector() {
-        for (n, cols, k) in [(250, 10, 10), (250, 77, 11), (7, 3, 1), (9, 13, 4)] {
-            let x: Vec<f64> = (0..n * cols)
-                .map(|i| ((i * 37) % 101) as f64 / 50.0 - 1.0)
-                .collect();
-            let ys: Vec<f64> = (0..n * k)
-                .map(|i| ((i * 13) % 29) as f64 / 14.0 - 1.0)
-                .collect();
-            let mut out = vec![f64::NAN; k * cols];
-            multi_dot_rows(&x, &ys, n, &mut out);
-            for (y, row) in ys.chunks_exact(n).zip(out.chunks_exact(cols)) {
-                let mut one = vec![f64::NAN; cols];
-                multi_dot(&x, y, &mut one);
-                assert!(
-                    row.iter()
-                        .zip(&one)
-                        .all(|(a, b)| a.to_bits() == b.to_bits())
-                );
-            }
-        }
-    }
-
     #[test]
     fn all_finite_finds_any_non_finite_value() {
         for len in [0usize, 1, 7, 8, 9, 2500] {
@@ -1313,6 +1474,30 @@ mod tests {
                     v[at] = keep;
                 }
             }
+        }
+    }
+
+    /// The hidden layer's vector kernels give the portable loop's bits, with partial vectors
+    /// and with several inputs.
+    #[test]
+    fn hidden_layer_kernels_equal_the_loop() {
+        let mut seed = 5u64;
+        let mut next = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 52) as f64 - 1.0) * 30.0
+        };
+        for (h, m) in [(1, 1), (7, 2), (8, 0), (13, 3), (250, 2), (250, 7)] {
+            let bias: Vec<f64> = (0..h).map(|_| next()).collect();
+            let w: Vec<f64> = (0..h * m).map(|_| next() / 10.0).collect();
+            let x: Vec<f64> = (0..m).map(|_| next() / 10.0).collect();
+            let mut want = vec![f64::NAN; h];
+            hidden_loop(&mut want, &bias, &w, &x);
+            let mut got = vec![f64::NAN; h];
+            hidden_layer(&mut got, &bias, &w, &x);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&got), bits(&want), "h = {h}, {m} inputs");
         }
     }
 

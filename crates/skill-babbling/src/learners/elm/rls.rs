@@ -3,7 +3,7 @@
 //! [module docs](super).
 
 use super::kernels::{
-    Rows, dot, multi_dot, rows_times, symmetric_rank_update, symmetric_times, times,
+    Rows, dot, gram_upper, rows_times, symmetric_rank_update, symmetric_times, times,
 };
 use super::{Elm, RlsRule, Scratch};
 use crate::core::Samples;
@@ -127,13 +127,7 @@ impl Elm {
         }
         // Only G's upper triangle (i ≤ k) is used; G is symmetric up to rounding anyway
         // (G = c Hᵀ P̂ H).
-        for k in 0..r {
-            multi_dot(
-                &u[..(k + 1) * h],
-                &hm[k * h..(k + 1) * h],
-                &mut g[k * r..k * r + k + 1],
-            );
-        }
+        gram_upper(u, hm, h, r, g);
 
         t.fill(0.0);
         let mut inv_lam = 1.0; // λ^{-k}
