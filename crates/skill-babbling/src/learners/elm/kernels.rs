@@ -512,9 +512,11 @@ fn strided_times(
     assert!(x.len() == k * n && u.len() == m * n && lda >= m);
     assert!(k == 0 || a.len() >= lda * (k - 1) + m);
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx512f") {
-        // SAFETY: the CPU supports AVX-512F (checked just above) and the slices have the
-        // lengths the kernel reads and writes (asserted above).
+    if std::arch::is_x86_feature_detected!("avx512f")
+        && std::arch::is_x86_feature_detected!("avx512vl")
+    {
+        // SAFETY: the CPU supports AVX-512F and VL (checked just above) and the slices have
+        // the lengths the kernel reads and writes (asserted above).
         return unsafe { avx512::product(u, a, lda, x, m, k, n, alpha) };
     }
     matmul(
@@ -733,10 +735,10 @@ mod avx512 {
     ///
     /// # Safety
     ///
-    /// AVX-512F; `a` points at k columns of `lda ≥ m` values, `x` at NC columns of `ldx ≥ k`
-    /// values, `u` at NC columns of `ldu ≥ m` values.
+    /// AVX-512F and VL; `a` points at k columns of `lda ≥ m` values, `x` at NC columns of
+    /// `ldx ≥ k` values, `u` at NC columns of `ldu ≥ m` values.
     #[allow(clippy::too_many_arguments)]
-    #[target_feature(enable = "avx512f")]
+    #[target_feature(enable = "avx512f,avx512vl")]
     unsafe fn panel<const NC: usize>(
         u: *mut f64,
         ldu: usize,
@@ -760,6 +762,30 @@ mod avx512 {
                 let m0 = lanes(m - i0);
                 let m1 = lanes((m - i0).saturating_sub(8));
                 let mut acc0 = [_mm512_setzero_pd(); NC];
+                if m - i0 <= 12 {
+                    // The last 12 or fewer rows: a 256-bit second vector, which costs half a
+                    // 512-bit one on this project's machine (AMD Zen 4), as in `rows_times`.
+                    let mut acc1 = [_mm256_setzero_pd(); NC];
+                    let mh = m1 & 0x0F;
+                    for kk in 0..k {
+                        let col = a.wrapping_add(i0 + kk * lda);
+                        let a0 = _mm512_maskz_loadu_pd(m0, col);
+                        let a1 = _mm256_maskz_loadu_pd(mh, col.wrapping_add(8));
+                        for c in 0..NC {
+                            let b = _mm512_set1_pd(*x.add(kk + c * ldx));
+                            acc0[c] = _mm512_fmadd_pd(a0, b, acc0[c]);
+                            acc1[c] = _mm256_fmadd_pd(a1, _mm512_castpd512_pd256(b), acc1[c]);
+                        }
+                    }
+                    let vh = _mm512_castpd512_pd256(va);
+                    for c in 0..NC {
+                        let out = u.wrapping_add(i0 + c * ldu);
+                        let (r0, r1) = (_mm512_mul_pd(va, acc0[c]), _mm256_mul_pd(vh, acc1[c]));
+                        _mm512_mask_storeu_pd(out, m0, r0);
+                        _mm256_mask_storeu_pd(out.wrapping_add(8), mh, r1);
+                    }
+                    break;
+                }
                 let mut acc1 = [_mm512_setzero_pd(); NC];
                 for kk in 0..k {
                     let col = a.wrapping_add(i0 + kk * lda);
@@ -787,10 +813,10 @@ mod avx512 {
     ///
     /// # Safety
     ///
-    /// AVX-512F; `u.len() == m · n`, `lda ≥ m`, `a.len() ≥ lda · (k − 1) + m`,
+    /// AVX-512F and VL; `u.len() == m · n`, `lda ≥ m`, `a.len() ≥ lda · (k − 1) + m`,
     /// `x.len() == k · n`.
     #[allow(clippy::too_many_arguments)]
-    #[target_feature(enable = "avx512f")]
+    #[target_feature(enable = "avx512f,avx512vl")]
     pub(super) unsafe fn product(
         u: &mut [f64],
         a: &[f64],
@@ -1032,9 +1058,9 @@ mod avx512 {
 
     /// See [`super::symmetric_rank_update`].
     ///
-    /// Tiles of 16 rows by 8 columns, each of the 16 accumulators a chain of R dependent
-    /// fused multiply-adds (the order that gives faer's bits); two 8 × 8 tiles share the
-    /// broadcasts of `Z`'s rows. The kernel is bound by the multiply-adds, the `P + α · sum`
+    /// Tiles of 16 rows by 8 columns (8 where no more are left), each of the 16 accumulators
+    /// a chain of R dependent fused multiply-adds (the order that gives faer's bits); two
+    /// 8 × 8 tiles share the broadcasts of `Z`'s rows. The kernel is bound by the multiply-adds, the `P + α · sum`
     /// and the transposes' shuffles, which share two execution ports: 8 × 8 tiles alone took
     /// the same time (19.7 µs at H = 250, R = 10).
     ///
@@ -1070,6 +1096,19 @@ mod avx512 {
                     let wi1 = (h - i0).saturating_sub(8).min(8);
                     let (m0, m1) = (lanes(wi0), lanes(wi1));
                     let mut acc0 = [_mm512_setzero_pd(); 8];
+                    if wi1 == 0 {
+                        // The last 8 or fewer rows: one tile (half the column blocks end so).
+                        for k in 0..r {
+                            let zk = zp.add(k * h);
+                            let a0 = _mm512_maskz_loadu_pd(m0, zk.wrapping_add(i0));
+                            for c in 0..8 {
+                                let b = _mm512_set1_pd(*zk.add(jc[c]));
+                                acc0[c] = _mm512_fmadd_pd(a0, b, acc0[c]);
+                            }
+                        }
+                        store_tile(pp, ld, i0, j0, wi0, wj, m0, mj, va, &acc0);
+                        break;
+                    }
                     let mut acc1 = [_mm512_setzero_pd(); 8];
                     for k in 0..r {
                         let zk = zp.add(k * h);
@@ -1082,9 +1121,7 @@ mod avx512 {
                         }
                     }
                     store_tile(pp, ld, i0, j0, wi0, wj, m0, mj, va, &acc0);
-                    if wi1 > 0 {
-                        store_tile(pp, ld, i0 + 8, j0, wi1, wj, m1, mj, va, &acc1);
-                    }
+                    store_tile(pp, ld, i0 + 8, j0, wi1, wj, m1, mj, va, &acc1);
                     i0 += 16;
                 }
                 j0 += 8;
