@@ -82,14 +82,46 @@ pub(super) fn gram_upper(u: &[f64], hm: &[f64], n: usize, r: usize, g: &mut [f64
     gram_upper_loop(u, hm, n, r, g)
 }
 
+/// [`gram_upper`] by blocks of up to 4 × 4 pairs `(i, k)` (those with some `i ≤ k`): each
+/// step loads the block's 4 + 4 columns once for its 16 sums. One load per column per pair
+/// (32 per step for 16 pairs, mostly across cache lines since H = 250 columns start anywhere)
+/// took about 2.4 µs of a 10-joint episode.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 fn gram_upper_avx512(u: &[f64], hm: &[f64], n: usize, r: usize, g: &mut [f64]) {
-    gram_upper_with(u, hm, n, r, g, |u, hm, n, at, out| {
-        // SAFETY: this function runs only where the CPU has AVX-512F (see `gram_upper`), and
-        // `gram_upper` asserted the lengths of `u` and `hm` that `at`'s pairs index.
-        unsafe { avx512::pair_dots(u, hm, n, at, out) }
-    })
+    let mut i0 = 0;
+    while i0 < r {
+        let bi = (r - i0).min(4);
+        let mut k0 = i0;
+        while k0 < r {
+            let bk = (r - k0).min(4);
+            let mut sums = [[0.0; 4]; 4];
+            macro_rules! block {
+                ($($bi:literal, $bk:literal);*) => {
+                    match (bi, bk) {
+                        $(($bi, $bk) => {
+                            // SAFETY: the CPU has AVX-512F (see `gram_upper`), and columns
+                            // i0..i0 + bi and k0..k0 + bk exist (`gram_upper` asserted the
+                            // lengths).
+                            unsafe { avx512::gram_block::<$bi, $bk>(u, hm, n, i0, k0, &mut sums) }
+                        })*
+                        _ => unreachable!("blocks are at most 4 × 4"),
+                    }
+                };
+            }
+            block!(1, 1; 1, 2; 1, 3; 1, 4; 2, 1; 2, 2; 2, 3; 2, 4;
+                   3, 1; 3, 2; 3, 3; 3, 4; 4, 1; 4, 2; 4, 3; 4, 4);
+            for (a, row) in sums.iter().enumerate().take(bi) {
+                for (b, sum) in row.iter().enumerate().take(bk) {
+                    if i0 + a <= k0 + b {
+                        g[i0 + a + (k0 + b) * r] = *sum;
+                    }
+                }
+            }
+            k0 += 4;
+        }
+        i0 += 4;
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -1010,49 +1042,55 @@ mod avx512 {
         }
     }
 
-    /// See [`super::gram_upper`]: `out[p] = dot(u_i, h_k)` for the pairs `(i, k)` of `at`,
-    /// each lane's sum a multiplication and an addition per step as in [`super::dot`].
+    /// See [`super::gram_upper_avx512`]: `sums[a][b] = dot(u_{i0+a}, h_{k0+b})` for
+    /// `a < I`, `b < K`, each lane's sum a multiplication and an addition per step as in
+    /// [`super::dot`].
     ///
     /// # Safety
     ///
-    /// AVX-512F; `u` and `hm` hold columns of `n` values at every index that `at` names.
+    /// AVX-512F; `u` and `hm` hold columns `i0..i0 + I` and `k0..k0 + K` of `n` values.
     #[target_feature(enable = "avx512f")]
-    pub(super) unsafe fn pair_dots(
+    pub(super) unsafe fn gram_block<const I: usize, const K: usize>(
         u: &[f64],
         hm: &[f64],
         n: usize,
-        at: &[(usize, usize); super::PAIRS],
-        out: &mut [f64; super::PAIRS],
+        i0: usize,
+        k0: usize,
+        sums: &mut [[f64; 4]; 4],
     ) {
-        const P: usize = super::PAIRS;
-        let xs: [&[f64]; P] = std::array::from_fn(|p| &u[at[p].0 * n..(at[p].0 + 1) * n]);
-        let ys: [&[f64]; P] = std::array::from_fn(|p| &hm[at[p].1 * n..(at[p].1 + 1) * n]);
+        let xs: [&[f64]; I] = std::array::from_fn(|a| &u[(i0 + a) * n..(i0 + a + 1) * n]);
+        let ys: [&[f64]; K] = std::array::from_fn(|b| &hm[(k0 + b) * n..(k0 + b + 1) * n]);
         let body = n - n % 8;
-        let mut acc = [_mm512_setzero_pd(); P];
+        let mut acc = [[_mm512_setzero_pd(); K]; I];
         // SAFETY: every load reads 8 values below `body ≤ n` of a column of n values.
         unsafe {
-            let xp: [*const f64; P] = std::array::from_fn(|p| xs[p].as_ptr());
-            let yp: [*const f64; P] = std::array::from_fn(|p| ys[p].as_ptr());
             let mut t = 0;
             while t < body {
-                for p in 0..P {
-                    let prod =
-                        _mm512_mul_pd(_mm512_loadu_pd(xp[p].add(t)), _mm512_loadu_pd(yp[p].add(t)));
-                    acc[p] = _mm512_add_pd(acc[p], prod);
+                let mut y = [_mm512_setzero_pd(); K];
+                for b in 0..K {
+                    y[b] = _mm512_loadu_pd(ys[b].as_ptr().add(t));
+                }
+                for a in 0..I {
+                    let x = _mm512_loadu_pd(xs[a].as_ptr().add(t));
+                    for b in 0..K {
+                        acc[a][b] = _mm512_add_pd(acc[a][b], _mm512_mul_pd(x, y[b]));
+                    }
                 }
                 t += 8;
             }
         }
-        for p in 0..P {
-            let mut lanes = [0.0; 8];
-            // SAFETY: `lanes` holds 8 values.
-            unsafe { _mm512_storeu_pd(lanes.as_mut_ptr(), acc[p]) };
-            let tail: f64 = xs[p][body..]
-                .iter()
-                .zip(&ys[p][body..])
-                .map(|(x, y)| x * y)
-                .sum();
-            out[p] = super::combine(&lanes) + tail;
+        for a in 0..I {
+            for b in 0..K {
+                let mut lanes = [0.0; 8];
+                // SAFETY: `lanes` holds 8 values.
+                unsafe { _mm512_storeu_pd(lanes.as_mut_ptr(), acc[a][b]) };
+                let tail: f64 = xs[a][body..]
+                    .iter()
+                    .zip(&ys[b][body..])
+                    .map(|(x, y)| x * y)
+                    .sum();
+                sums[a][b] = super::combine(&lanes) + tail;
+            }
         }
     }
 
