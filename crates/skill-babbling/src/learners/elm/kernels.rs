@@ -63,9 +63,8 @@ pub(super) fn all_finite(v: &[f64]) -> bool {
 /// `G = Uᵀ H`, each entry with the bits of [`dot`] (entries below the diagonal are left as
 /// they are).
 ///
-/// The pairs `(i, k)` are taken 16 at a time, their sums interleaved: one [`dot`] waits on its
-/// additions' latency, and the per-k dot products of the columns `u_0..=u_k` (1 to 10 of
-/// them) left most of the pipeline empty for small k (about 2.4 µs of a 10-joint episode).
+/// The pairs are summed by blocks (see [`gram_upper_blocks`]), their sums interleaved: one
+/// [`dot`] waits on its additions' latency.
 pub(super) fn gram_upper(u: &[f64], hm: &[f64], n: usize, r: usize, g: &mut [f64]) {
     assert!(u.len() == n * r && hm.len() == n * r && g.len() == r * r);
     #[cfg(target_arch = "x86_64")]
@@ -82,35 +81,41 @@ pub(super) fn gram_upper(u: &[f64], hm: &[f64], n: usize, r: usize, g: &mut [f64
     gram_upper_loop(u, hm, n, r, g)
 }
 
-/// [`gram_upper`] by blocks of up to 4 × 4 pairs `(i, k)` (those with some `i ≤ k`): each
-/// step loads the block's 4 + 4 columns once for its 16 sums. One load per column per pair
-/// (32 per step for 16 pairs, mostly across cache lines since H = 250 columns start anywhere)
-/// took about 2.4 µs of a 10-joint episode.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-fn gram_upper_avx512(u: &[f64], hm: &[f64], n: usize, r: usize, g: &mut [f64]) {
-    let mut i0 = 0;
-    while i0 < r {
+/// Calls `kernel::<BI, BK>(args…)` for the block size `(bi, bk)`, each at most 4.
+macro_rules! gram_block_sized {
+    ($kernel:ident, $bi:expr, $bk:expr, $args:tt) => {
+        gram_block_sized!(@arms $kernel, $bi, $bk, $args;
+            1, 1; 1, 2; 1, 3; 1, 4; 2, 1; 2, 2; 2, 3; 2, 4;
+            3, 1; 3, 2; 3, 3; 3, 4; 4, 1; 4, 2; 4, 3; 4, 4)
+    };
+    (@arms $kernel:ident, $bi:expr, $bk:expr, $args:tt; $($i:literal, $k:literal);*) => {
+        match ($bi, $bk) {
+            $(($i, $k) => gram_block_sized!(@call $kernel, $i, $k, $args),)*
+            _ => unreachable!("blocks are at most 4 × 4"),
+        }
+    };
+    (@call $kernel:ident, $i:literal, $k:literal, ($($arg:expr),*)) => {
+        $kernel::<$i, $k>($($arg),*)
+    };
+}
+
+/// The blocks of up to 4 × 4 pairs `(i, k)` that hold some `i ≤ k`: `block(i0, k0, bi, bk,
+/// sums)` sums the pairs `(i0 + a, k0 + b)`, `a < bi`, `b < bk`, and the upper ones are kept.
+/// Each step of a block loads its 4 + 4 columns once for its 16 sums: one load per column
+/// per pair (32 per step for 16 pairs, mostly across cache lines since columns of H = 250
+/// values start anywhere) took about 2.4 µs of a 10-joint episode.
+#[inline(always)]
+fn gram_upper_blocks(
+    r: usize,
+    g: &mut [f64],
+    mut block: impl FnMut(usize, usize, usize, usize, &mut [[f64; 4]; 4]),
+) {
+    for i0 in (0..r).step_by(4) {
         let bi = (r - i0).min(4);
-        let mut k0 = i0;
-        while k0 < r {
+        for k0 in (i0..r).step_by(4) {
             let bk = (r - k0).min(4);
             let mut sums = [[0.0; 4]; 4];
-            macro_rules! block {
-                ($($bi:literal, $bk:literal);*) => {
-                    match (bi, bk) {
-                        $(($bi, $bk) => {
-                            // SAFETY: the CPU has AVX-512F (see `gram_upper`), and columns
-                            // i0..i0 + bi and k0..k0 + bk exist (`gram_upper` asserted the
-                            // lengths).
-                            unsafe { avx512::gram_block::<$bi, $bk>(u, hm, n, i0, k0, &mut sums) }
-                        })*
-                        _ => unreachable!("blocks are at most 4 × 4"),
-                    }
-                };
-            }
-            block!(1, 1; 1, 2; 1, 3; 1, 4; 2, 1; 2, 2; 2, 3; 2, 4;
-                   3, 1; 3, 2; 3, 3; 3, 4; 4, 1; 4, 2; 4, 3; 4, 4);
+            block(i0, k0, bi, bk, &mut sums);
             for (a, row) in sums.iter().enumerate().take(bi) {
                 for (b, sum) in row.iter().enumerate().take(bk) {
                     if i0 + a <= k0 + b {
@@ -118,10 +123,19 @@ fn gram_upper_avx512(u: &[f64], hm: &[f64], n: usize, r: usize, g: &mut [f64]) {
                     }
                 }
             }
-            k0 += 4;
         }
-        i0 += 4;
     }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn gram_upper_avx512(u: &[f64], hm: &[f64], n: usize, r: usize, g: &mut [f64]) {
+    use avx512::gram_block;
+    gram_upper_blocks(r, g, |i0, k0, bi, bk, sums| {
+        // SAFETY: the CPU has AVX-512F (see `gram_upper`), and columns i0..i0 + bi and
+        // k0..k0 + bk exist (`gram_upper` asserted the lengths).
+        unsafe { gram_block_sized!(gram_block, bi, bk, (u, hm, n, i0, k0, sums)) }
+    })
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -130,67 +144,44 @@ fn gram_upper_avx2(u: &[f64], hm: &[f64], n: usize, r: usize, g: &mut [f64]) {
     gram_upper_loop(u, hm, n, r, g)
 }
 
-/// How many of [`gram_upper`]'s pairs are summed together: 16 accumulators of 8 lanes.
-const PAIRS: usize = 16;
-
 #[inline(always)]
 fn gram_upper_loop(u: &[f64], hm: &[f64], n: usize, r: usize, g: &mut [f64]) {
-    gram_upper_with(u, hm, n, r, g, |u, hm, n, at, out| {
-        pair_dots::<PAIRS>(u, hm, n, at, out)
+    gram_upper_blocks(r, g, |i0, k0, bi, bk, sums| {
+        gram_block_sized!(gram_block_loop, bi, bk, (u, hm, n, i0, k0, sums))
     })
 }
 
-/// [`gram_upper`] with `dots(u, hm, n, at, out)` summing the pairs of one chunk.
+/// `sums[a][b] = dot(u_{i0+a}, h_{k0+b})` for `a < I`, `b < K`, summed together in portable
+/// code: the bits of [`dot`].
 #[inline(always)]
-fn gram_upper_with(
+fn gram_block_loop<const I: usize, const K: usize>(
     u: &[f64],
     hm: &[f64],
     n: usize,
-    r: usize,
-    g: &mut [f64],
-    mut dots: impl FnMut(&[f64], &[f64], usize, &[(usize, usize); PAIRS], &mut [f64; PAIRS]),
+    i0: usize,
+    k0: usize,
+    sums: &mut [[f64; 4]; 4],
 ) {
-    let pairs: Vec<(usize, usize)> = (0..r).flat_map(|k| (0..=k).map(move |i| (i, k))).collect();
-    for chunk in pairs.chunks(PAIRS) {
-        // The last chunk repeats its last pair; repeats are not stored.
-        let at: [(usize, usize); PAIRS] = std::array::from_fn(|p| chunk[p.min(chunk.len() - 1)]);
-        let mut sums = [0.0; PAIRS];
-        dots(u, hm, n, &at, &mut sums);
-        for (&(i, k), s) in chunk.iter().zip(&sums) {
-            g[i + k * r] = *s;
-        }
-    }
-}
-
-/// `out[p] = dot(u_i, h_k)` for the `P` pairs `(i, k)` of `at`, summed together.
-#[inline(always)]
-fn pair_dots<const P: usize>(
-    u: &[f64],
-    hm: &[f64],
-    n: usize,
-    at: &[(usize, usize); PAIRS],
-    out: &mut [f64; PAIRS],
-) {
-    let xs: [&[f64]; P] = std::array::from_fn(|p| &u[at[p].0 * n..(at[p].0 + 1) * n]);
-    let ys: [&[f64]; P] = std::array::from_fn(|p| &hm[at[p].1 * n..(at[p].1 + 1) * n]);
-    let mut acc = [[0.0; SUMS]; P];
+    let xs: [&[f64]; I] = std::array::from_fn(|a| &u[(i0 + a) * n..(i0 + a + 1) * n]);
+    let ys: [&[f64]; K] = std::array::from_fn(|b| &hm[(k0 + b) * n..(k0 + b + 1) * n]);
+    let mut acc = [[[0.0; SUMS]; K]; I];
     let body = n - n % SUMS;
     for t in (0..body).step_by(SUMS) {
-        for p in 0..P {
-            let xt: &[f64; SUMS] = xs[p][t..t + SUMS].try_into().expect("SUMS values");
-            let yt: &[f64; SUMS] = ys[p][t..t + SUMS].try_into().expect("SUMS values");
-            for l in 0..SUMS {
-                acc[p][l] += xt[l] * yt[l];
+        for (accs, x) in acc.iter_mut().zip(&xs) {
+            let xt: &[f64; SUMS] = x[t..t + SUMS].try_into().expect("SUMS values");
+            for (a, y) in accs.iter_mut().zip(&ys) {
+                let yt: &[f64; SUMS] = y[t..t + SUMS].try_into().expect("SUMS values");
+                for l in 0..SUMS {
+                    a[l] += xt[l] * yt[l];
+                }
             }
         }
     }
-    for p in 0..P {
-        let tail: f64 = xs[p][body..]
-            .iter()
-            .zip(&ys[p][body..])
-            .map(|(x, y)| x * y)
-            .sum();
-        out[p] = combine(&acc[p]) + tail;
+    for (a, x) in xs.iter().enumerate() {
+        for (b, y) in ys.iter().enumerate() {
+            let tail: f64 = x[body..].iter().zip(&y[body..]).map(|(x, y)| x * y).sum();
+            sums[a][b] = combine(&acc[a][b]) + tail;
+        }
     }
 }
 
@@ -1487,8 +1478,9 @@ mod tests {
         }
     }
 
-    /// Every entry of [`gram_upper`] has the bits of [`dot`], and is the plain sum to
-    /// rounding; entries below the diagonal are not written.
+    /// Every entry of [`gram_upper`] has the bits of [`dot`] (on this CPU's path and the
+    /// portable one), and is the plain sum to rounding; entries below the diagonal are not
+    /// written.
     #[test]
     fn gram_upper_equals_dot_per_pair() {
         for (n, r) in [(1, 1), (7, 3), (8, 9), (250, 10), (250, 20), (33, 17)] {
@@ -1500,6 +1492,10 @@ mod tests {
                 .collect();
             let mut g = vec![f64::NAN; r * r];
             gram_upper(&u, &hm, n, r, &mut g);
+            let mut portable = vec![f64::NAN; r * r];
+            gram_upper_loop(&u, &hm, n, r, &mut portable);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&g), bits(&portable), "portable path, n = {n}, r = {r}");
             for k in 0..r {
                 for i in 0..r {
                     let got = g[i + k * r];
