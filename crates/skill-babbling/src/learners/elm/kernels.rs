@@ -63,8 +63,9 @@ pub(super) fn all_finite(v: &[f64]) -> bool {
 /// `G = Uᵀ H`, each entry with the bits of [`dot`] (entries below the diagonal are left as
 /// they are).
 ///
-/// The pairs are summed by blocks (see [`gram_upper_blocks`]), their sums interleaved: one
-/// [`dot`] waits on its additions' latency.
+/// The pairs are summed by blocks of up to 4 × 4, their sums interleaved: one [`dot`] waits
+/// on its additions' latency, and one load per column per pair (mostly across cache lines
+/// since columns of H = 250 values start anywhere) took about 2.4 µs of a 10-joint episode.
 pub(super) fn gram_upper(u: &[f64], hm: &[f64], n: usize, r: usize, g: &mut [f64]) {
     assert!(u.len() == n * r && hm.len() == n * r && g.len() == r * r);
     #[cfg(target_arch = "x86_64")]
@@ -99,43 +100,39 @@ macro_rules! gram_block_sized {
     };
 }
 
-/// The blocks of up to 4 × 4 pairs `(i, k)` that hold some `i ≤ k`: `block(i0, k0, bi, bk,
-/// sums)` sums the pairs `(i0 + a, k0 + b)`, `a < bi`, `b < bk`, and the upper ones are kept.
-/// Each step of a block loads its 4 + 4 columns once for its 16 sums: one load per column
-/// per pair (32 per step for 16 pairs, mostly across cache lines since columns of H = 250
-/// values start anywhere) took about 2.4 µs of a 10-joint episode.
-#[inline(always)]
-fn gram_upper_blocks(
-    r: usize,
-    g: &mut [f64],
-    mut block: impl FnMut(usize, usize, usize, usize, &mut [[f64; 4]; 4]),
-) {
-    for i0 in (0..r).step_by(4) {
-        let bi = (r - i0).min(4);
-        for k0 in (i0..r).step_by(4) {
-            let bk = (r - k0).min(4);
-            let mut sums = [[0.0; 4]; 4];
-            block(i0, k0, bi, bk, &mut sums);
-            for (a, row) in sums.iter().enumerate().take(bi) {
-                for (b, sum) in row.iter().enumerate().take(bk) {
-                    if i0 + a <= k0 + b {
-                        g[i0 + a + (k0 + b) * r] = *sum;
+/// [`gram_upper`] with `kernel::<BI, BK>(u, hm, n, i0, k0, sums)` summing the pairs
+/// `(i0 + a, k0 + b)`, `a < BI`, `b < BK`: the blocks of up to 4 × 4 pairs that hold some
+/// `i ≤ k`, whose upper pairs are kept; each step of a block loads its 4 + 4 columns once for
+/// its 16 sums. A macro, not a function taking a closure: a closure would not inherit its
+/// caller's target features (the portable kernel then ran without AVX, 9 % of an episode).
+macro_rules! gram_upper_by {
+    ($kernel:ident, $u:expr, $hm:expr, $n:expr, $r:expr, $g:expr) => {{
+        let (u, hm, n, r, g): (&[f64], &[f64], usize, usize, &mut [f64]) = ($u, $hm, $n, $r, $g);
+        for i0 in (0..r).step_by(4) {
+            let bi = (r - i0).min(4);
+            for k0 in (i0..r).step_by(4) {
+                let bk = (r - k0).min(4);
+                let mut sums = [[0.0; 4]; 4];
+                gram_block_sized!($kernel, bi, bk, (u, hm, n, i0, k0, &mut sums));
+                for (a, row) in sums.iter().enumerate().take(bi) {
+                    for (b, sum) in row.iter().enumerate().take(bk) {
+                        if i0 + a <= k0 + b {
+                            g[i0 + a + (k0 + b) * r] = *sum;
+                        }
                     }
                 }
             }
         }
-    }
+    }};
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 fn gram_upper_avx512(u: &[f64], hm: &[f64], n: usize, r: usize, g: &mut [f64]) {
     use avx512::gram_block;
-    gram_upper_blocks(r, g, |i0, k0, bi, bk, sums| {
-        // SAFETY: the CPU has AVX-512F (see `gram_upper`), and columns i0..i0 + bi and
-        // k0..k0 + bk exist (`gram_upper` asserted the lengths).
-        unsafe { gram_block_sized!(gram_block, bi, bk, (u, hm, n, i0, k0, sums)) }
-    })
+    // SAFETY: the CPU has AVX-512F (see `gram_upper`), and every block's columns exist
+    // (`gram_upper` asserted the lengths).
+    unsafe { gram_upper_by!(gram_block, u, hm, n, r, g) }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -146,9 +143,7 @@ fn gram_upper_avx2(u: &[f64], hm: &[f64], n: usize, r: usize, g: &mut [f64]) {
 
 #[inline(always)]
 fn gram_upper_loop(u: &[f64], hm: &[f64], n: usize, r: usize, g: &mut [f64]) {
-    gram_upper_blocks(r, g, |i0, k0, bi, bk, sums| {
-        gram_block_sized!(gram_block_loop, bi, bk, (u, hm, n, i0, k0, sums))
-    })
+    gram_upper_by!(gram_block_loop, u, hm, n, r, g)
 }
 
 /// `sums[a][b] = dot(u_{i0+a}, h_{k0+b})` for `a < I`, `b < K`, summed together in portable
