@@ -103,8 +103,10 @@ macro_rules! gram_block_sized {
 /// [`gram_upper`] with `kernel::<BI, BK>(u, hm, n, i0, k0, sums)` summing the pairs
 /// `(i0 + a, k0 + b)`, `a < BI`, `b < BK`: the blocks of up to 4 × 4 pairs that hold some
 /// `i ≤ k`, whose upper pairs are kept; each step of a block loads its 4 + 4 columns once for
-/// its 16 sums. A macro, not a function taking a closure: a closure would not inherit its
-/// caller's target features (the portable kernel then ran without AVX, 9 % of an episode).
+/// its 16 sums. A macro, not a function taking a closure: a closure does not inherit its
+/// caller's target features (intrinsics called in one were not inlined). The AVX-512 kernel
+/// is written in intrinsics because the portable one, compiled with AVX-512, took 9 % of a
+/// 10-joint episode against about 2 %.
 macro_rules! gram_upper_by {
     ($kernel:ident, $u:expr, $hm:expr, $n:expr, $r:expr, $g:expr) => {{
         let (u, hm, n, r, g): (&[f64], &[f64], usize, usize, &mut [f64]) = ($u, $hm, $n, $r, $g);
