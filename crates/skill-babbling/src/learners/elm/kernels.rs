@@ -1,4 +1,5 @@
-//! The ELM's numeric kernels: dot products (one pair of vectors, or many pairs at once), the hidden layer (weighted sum and sigmoid, with its exponential), the matrix `P` with
+//! The ELM's numeric kernels: dot products (one pair of vectors, or many pairs at once), the
+//! hidden layer (weighted sum and sigmoid, with its exponential), the matrix `P` with
 //! cache-line-aligned columns and the two passes of the batch RLS update over it (`U = α P X`
 //! and the symmetric rank-R downdate of `P`), and the clearing of the vector registers' upper
 //! halves after wide kernels.
@@ -239,7 +240,11 @@ fn hidden_avx512(out: &mut [f64], bias: &[f64], w: &[f64], x: &[f64]) {
         let ln2_lo = _mm512_set1_pd(EXP_LN2_LO);
         let one = _mm512_set1_pd(1.0);
         let sign = _mm512_castpd_si512(_mm512_set1_pd(-0.0));
-        let fact: [__m512d; 7] = std::array::from_fn(|i| _mm512_set1_pd(EXP_INV_FACT[i]));
+        // (A loop, not `from_fn`: a closure does not inherit this function's target features.)
+        let mut fact = [_mm512_setzero_pd(); 7];
+        for (f, c) in fact.iter_mut().zip(EXP_INV_FACT) {
+            *f = _mm512_set1_pd(c);
+        }
         let mut i = 0;
         while i < h {
             let m = if h - i >= 8 {
@@ -779,51 +784,81 @@ mod avx512 {
             let va = _mm512_set1_pd(alpha);
             let mut i0 = 0;
             while i0 < m {
-                let m0 = lanes(m - i0);
-                let m1 = lanes((m - i0).saturating_sub(8));
-                let mut acc0 = [_mm512_setzero_pd(); NC];
                 if m - i0 <= 12 {
                     // The last 12 or fewer rows: a 256-bit second vector, which costs half a
                     // 512-bit one on this project's machine (AMD Zen 4), as in `rows_times`.
-                    let mut acc1 = [_mm256_setzero_pd(); NC];
-                    let mh = m1 & 0x0F;
-                    for kk in 0..k {
-                        let col = a.wrapping_add(i0 + kk * lda);
-                        let a0 = _mm512_maskz_loadu_pd(m0, col);
-                        let a1 = _mm256_maskz_loadu_pd(mh, col.wrapping_add(8));
-                        for c in 0..NC {
-                            let b = _mm512_set1_pd(*x.add(kk + c * ldx));
-                            acc0[c] = _mm512_fmadd_pd(a0, b, acc0[c]);
-                            acc1[c] = _mm256_fmadd_pd(a1, _mm512_castpd512_pd256(b), acc1[c]);
-                        }
-                    }
-                    let vh = _mm512_castpd512_pd256(va);
-                    for c in 0..NC {
-                        let out = u.wrapping_add(i0 + c * ldu);
-                        let (r0, r1) = (_mm512_mul_pd(va, acc0[c]), _mm256_mul_pd(vh, acc1[c]));
-                        _mm512_mask_storeu_pd(out, m0, r0);
-                        _mm256_mask_storeu_pd(out.wrapping_add(8), mh, r1);
-                    }
+                    panel_rows::<NC, true>(u, ldu, a, lda, m, k, x, ldx, va, i0);
                     break;
                 }
-                let mut acc1 = [_mm512_setzero_pd(); NC];
-                for kk in 0..k {
-                    let col = a.wrapping_add(i0 + kk * lda);
-                    let a0 = _mm512_maskz_loadu_pd(m0, col);
-                    let a1 = _mm512_maskz_loadu_pd(m1, col.wrapping_add(8));
-                    for c in 0..NC {
-                        let b = _mm512_set1_pd(*x.add(kk + c * ldx));
-                        acc0[c] = _mm512_fmadd_pd(a0, b, acc0[c]);
+                panel_rows::<NC, false>(u, ldu, a, lda, m, k, x, ldx, va, i0);
+                i0 += 16;
+            }
+        }
+    }
+
+    /// Rows `i0..i0 + 16` (masked at m) of [`panel`]'s `U`; with `HALF`, rows `i0 + 8..` are
+    /// at most 4 and take a 256-bit vector.
+    ///
+    /// # Safety
+    ///
+    /// As [`panel`], with `i0 < m` (and `m − i0 ≤ 12` with `HALF`).
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512vl")]
+    unsafe fn panel_rows<const NC: usize, const HALF: bool>(
+        u: *mut f64,
+        ldu: usize,
+        a: *const f64,
+        lda: usize,
+        m: usize,
+        k: usize,
+        x: *const f64,
+        ldx: usize,
+        va: __m512d,
+        i0: usize,
+    ) {
+        // SAFETY (whole body): as in `panel`.
+        #[allow(unused_unsafe)]
+        unsafe {
+            let m0 = lanes(m - i0);
+            let m1 = lanes((m - i0).saturating_sub(8));
+            let mh = m1 & 0x0F;
+            let mut acc0 = [_mm512_setzero_pd(); NC];
+            let mut acc1 = [_mm512_setzero_pd(); NC];
+            let mut acch = [_mm256_setzero_pd(); NC];
+            for kk in 0..k {
+                let col = a.wrapping_add(i0 + kk * lda);
+                let a0 = _mm512_maskz_loadu_pd(m0, col);
+                let (a1, ah) = if HALF {
+                    (
+                        _mm512_setzero_pd(),
+                        _mm256_maskz_loadu_pd(mh, col.wrapping_add(8)),
+                    )
+                } else {
+                    (
+                        _mm512_maskz_loadu_pd(m1, col.wrapping_add(8)),
+                        _mm256_setzero_pd(),
+                    )
+                };
+                for c in 0..NC {
+                    let b = _mm512_set1_pd(*x.add(kk + c * ldx));
+                    acc0[c] = _mm512_fmadd_pd(a0, b, acc0[c]);
+                    if HALF {
+                        acch[c] = _mm256_fmadd_pd(ah, _mm512_castpd512_pd256(b), acch[c]);
+                    } else {
                         acc1[c] = _mm512_fmadd_pd(a1, b, acc1[c]);
                     }
                 }
-                for c in 0..NC {
-                    let out = u.wrapping_add(i0 + c * ldu);
-                    let (r0, r1) = (_mm512_mul_pd(va, acc0[c]), _mm512_mul_pd(va, acc1[c]));
-                    _mm512_mask_storeu_pd(out, m0, r0);
-                    _mm512_mask_storeu_pd(out.wrapping_add(8), m1, r1);
+            }
+            for c in 0..NC {
+                let out = u.wrapping_add(i0 + c * ldu);
+                _mm512_mask_storeu_pd(out, m0, _mm512_mul_pd(va, acc0[c]));
+                if HALF {
+                    let r1 = _mm256_mul_pd(_mm512_castpd512_pd256(va), acch[c]);
+                    _mm256_mask_storeu_pd(out.wrapping_add(8), mh, r1);
+                } else {
+                    _mm512_mask_storeu_pd(out.wrapping_add(8), m1, _mm512_mul_pd(va, acc1[c]));
                 }
-                i0 += 16;
             }
         }
     }
@@ -1086,9 +1121,9 @@ mod avx512 {
     ///
     /// Tiles of 16 rows by 8 columns (8 where no more are left), each of the 16 accumulators
     /// a chain of R dependent fused multiply-adds (the order that gives faer's bits); two
-    /// 8 × 8 tiles share the broadcasts of `Z`'s rows. The kernel is bound by the multiply-adds, the `P + α · sum`
-    /// and the transposes' shuffles, which share two execution ports: 8 × 8 tiles alone took
-    /// the same time (19.7 µs at H = 250, R = 10).
+    /// 8 × 8 tiles share the broadcasts of `Z`'s rows. The kernel is bound by the
+    /// multiply-adds, the `P + α · sum` and the transposes' shuffles, which share two
+    /// execution ports: 8 × 8 tiles alone took the same time (19.7 µs at H = 250, R = 10).
     ///
     /// # Safety
     ///
@@ -1111,46 +1146,74 @@ mod avx512 {
             let va = _mm512_set1_pd(alpha);
             let mut j0 = 0;
             while j0 < h {
-                let wj = (h - j0).min(8);
-                let mj = lanes(wj);
                 // Columns past the matrix repeat its last one: their sums are computed but
                 // never stored, and the inner loop needs no branch.
                 let jc: [usize; 8] = std::array::from_fn(|c| (j0 + c).min(h - 1));
                 let mut i0 = j0;
                 while i0 < h {
-                    let wi0 = (h - i0).min(8);
-                    let wi1 = (h - i0).saturating_sub(8).min(8);
-                    let (m0, m1) = (lanes(wi0), lanes(wi1));
-                    let mut acc0 = [_mm512_setzero_pd(); 8];
-                    if wi1 == 0 {
+                    if h - i0 <= 8 {
                         // The last 8 or fewer rows: one tile (half the column blocks end so).
-                        for k in 0..r {
-                            let zk = zp.add(k * h);
-                            let a0 = _mm512_maskz_loadu_pd(m0, zk.wrapping_add(i0));
-                            for c in 0..8 {
-                                let b = _mm512_set1_pd(*zk.add(jc[c]));
-                                acc0[c] = _mm512_fmadd_pd(a0, b, acc0[c]);
-                            }
-                        }
-                        store_tile(pp, ld, i0, j0, wi0, wj, m0, mj, va, &acc0);
+                        rank_tiles::<false>(pp, ld, zp, h, r, i0, j0, &jc, va);
                         break;
                     }
-                    let mut acc1 = [_mm512_setzero_pd(); 8];
-                    for k in 0..r {
-                        let zk = zp.add(k * h);
-                        let a0 = _mm512_maskz_loadu_pd(m0, zk.wrapping_add(i0));
-                        let a1 = _mm512_maskz_loadu_pd(m1, zk.wrapping_add(i0 + 8));
-                        for c in 0..8 {
-                            let b = _mm512_set1_pd(*zk.add(jc[c]));
-                            acc0[c] = _mm512_fmadd_pd(a0, b, acc0[c]);
-                            acc1[c] = _mm512_fmadd_pd(a1, b, acc1[c]);
-                        }
-                    }
-                    store_tile(pp, ld, i0, j0, wi0, wj, m0, mj, va, &acc0);
-                    store_tile(pp, ld, i0 + 8, j0, wi1, wj, m1, mj, va, &acc1);
+                    rank_tiles::<true>(pp, ld, zp, h, r, i0, j0, &jc, va);
                     i0 += 16;
                 }
                 j0 += 8;
+            }
+        }
+    }
+
+    /// The 8 × 8 tile at rows `i0..`, columns `j0..` of the lower triangle (clipped at h) and,
+    /// with `TWO`, the one below it: computed, updated and stored with their mirrors. `jc`
+    /// holds the columns `j0..j0 + 8`, clamped below h.
+    ///
+    /// # Safety
+    ///
+    /// As [`symmetric_rank_update`], with `j0 ≤ i0 < h` (and `h − i0 > 8` with `TWO`).
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn rank_tiles<const TWO: bool>(
+        pp: *mut f64,
+        ld: usize,
+        zp: *const f64,
+        h: usize,
+        r: usize,
+        i0: usize,
+        j0: usize,
+        jc: &[usize; 8],
+        va: __m512d,
+    ) {
+        // SAFETY (whole body): as in `symmetric_rank_update`.
+        #[allow(unused_unsafe)]
+        unsafe {
+            let wj = (h - j0).min(8);
+            let mj = lanes(wj);
+            let wi0 = (h - i0).min(8);
+            let wi1 = (h - i0).saturating_sub(8).min(8);
+            let (m0, m1) = (lanes(wi0), lanes(wi1));
+            let mut acc0 = [_mm512_setzero_pd(); 8];
+            let mut acc1 = [_mm512_setzero_pd(); 8];
+            for k in 0..r {
+                let zk = zp.add(k * h);
+                let a0 = _mm512_maskz_loadu_pd(m0, zk.wrapping_add(i0));
+                let a1 = if TWO {
+                    _mm512_maskz_loadu_pd(m1, zk.wrapping_add(i0 + 8))
+                } else {
+                    _mm512_setzero_pd()
+                };
+                for c in 0..8 {
+                    let b = _mm512_set1_pd(*zk.add(jc[c]));
+                    acc0[c] = _mm512_fmadd_pd(a0, b, acc0[c]);
+                    if TWO {
+                        acc1[c] = _mm512_fmadd_pd(a1, b, acc1[c]);
+                    }
+                }
+            }
+            store_tile(pp, ld, i0, j0, wi0, wj, m0, mj, va, &acc0);
+            if TWO {
+                store_tile(pp, ld, i0 + 8, j0, wi1, wj, m1, mj, va, &acc1);
             }
         }
     }
