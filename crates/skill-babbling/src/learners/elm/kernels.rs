@@ -160,8 +160,7 @@ fn gram_block_loop<const I: usize, const K: usize>(
     k0: usize,
     sums: &mut [[f64; 4]; 4],
 ) {
-    let xs: [&[f64]; I] = std::array::from_fn(|a| &u[(i0 + a) * n..(i0 + a + 1) * n]);
-    let ys: [&[f64]; K] = std::array::from_fn(|b| &hm[(k0 + b) * n..(k0 + b + 1) * n]);
+    let (xs, ys) = block_columns::<I, K>(u, hm, n, i0, k0);
     let mut acc = [[[0.0; SUMS]; K]; I];
     let body = n - n % SUMS;
     for t in (0..body).step_by(SUMS) {
@@ -175,6 +174,34 @@ fn gram_block_loop<const I: usize, const K: usize>(
             }
         }
     }
+    finish_block(&xs, &ys, body, &acc, sums);
+}
+
+/// The columns `u_{i0..i0+I}` and `h_{k0..k0+K}` of a block of [`gram_upper`]'s pairs.
+#[inline(always)]
+fn block_columns<'a, const I: usize, const K: usize>(
+    u: &'a [f64],
+    hm: &'a [f64],
+    n: usize,
+    i0: usize,
+    k0: usize,
+) -> ([&'a [f64]; I], [&'a [f64]; K]) {
+    (
+        std::array::from_fn(|a| &u[(i0 + a) * n..(i0 + a + 1) * n]),
+        std::array::from_fn(|b| &hm[(k0 + b) * n..(k0 + b + 1) * n]),
+    )
+}
+
+/// `sums[a][b]` from a block's partial sums over the first `body` rows: [`combine`], then the
+/// products of the rows past `body`, as [`dot`] ends.
+#[inline(always)]
+fn finish_block<const I: usize, const K: usize>(
+    xs: &[&[f64]; I],
+    ys: &[&[f64]; K],
+    body: usize,
+    acc: &[[[f64; SUMS]; K]; I],
+    sums: &mut [[f64; 4]; 4],
+) {
     for (a, x) in xs.iter().enumerate() {
         for (b, y) in ys.iter().enumerate() {
             let tail: f64 = x[body..].iter().zip(&y[body..]).map(|(x, y)| x * y).sum();
@@ -1081,8 +1108,7 @@ mod avx512 {
         k0: usize,
         sums: &mut [[f64; 4]; 4],
     ) {
-        let xs: [&[f64]; I] = std::array::from_fn(|a| &u[(i0 + a) * n..(i0 + a + 1) * n]);
-        let ys: [&[f64]; K] = std::array::from_fn(|b| &hm[(k0 + b) * n..(k0 + b + 1) * n]);
+        let (xs, ys) = super::block_columns::<I, K>(u, hm, n, i0, k0);
         let body = n - n % 8;
         let mut acc = [[_mm512_setzero_pd(); K]; I];
         // SAFETY: every load reads 8 values below `body ≤ n` of a column of n values.
@@ -1102,19 +1128,14 @@ mod avx512 {
                 t += 8;
             }
         }
+        let mut lanes = [[[0.0; 8]; K]; I];
         for a in 0..I {
             for b in 0..K {
-                let mut lanes = [0.0; 8];
-                // SAFETY: `lanes` holds 8 values.
-                unsafe { _mm512_storeu_pd(lanes.as_mut_ptr(), acc[a][b]) };
-                let tail: f64 = xs[a][body..]
-                    .iter()
-                    .zip(&ys[b][body..])
-                    .map(|(x, y)| x * y)
-                    .sum();
-                sums[a][b] = super::combine(&lanes) + tail;
+                // SAFETY: `lanes[a][b]` holds 8 values.
+                unsafe { _mm512_storeu_pd(lanes[a][b].as_mut_ptr(), acc[a][b]) };
             }
         }
+        super::finish_block(&xs, &ys, body, &lanes, sums);
     }
 
     /// See [`super::symmetric_rank_update`].
