@@ -47,8 +47,42 @@ fn combine(a: &[f64; SUMS]) -> f64 {
 /// Whether every value is finite, without stopping at the first that is not: the
 /// short-circuiting `iter().all(f64::is_finite)` compiles to a scalar loop with a branch per
 /// value, which took about 1.8 µs of a 10-joint episode (2500 read-out weights, checked after
-/// every update; 19 250 in bin picking), this loop runs on whole vectors.
+/// every update; 19 250 in bin picking), this loop runs on whole vectors, with AVX-512 where
+/// the CPU has it.
 pub(super) fn all_finite(v: &[f64]) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the CPU supports AVX-512F, checked just above.
+        return unsafe { all_finite_avx512(v) };
+    }
+    all_finite_lanes(v)
+}
+
+/// [`all_finite`] with AVX-512: `x − x` is 0 for a finite `x` and NaN otherwise, and NaN
+/// stays in a sum, so one subtraction and one addition per vector, on 4 sums. (The portable
+/// loop below, compiled with AVX-512, spent about 0.7 µs of a 10-joint episode shuffling.)
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn all_finite_avx512(v: &[f64]) -> bool {
+    use std::arch::x86_64::*;
+    let (chunks, tail) = v.as_chunks::<32>();
+    let mut acc = [_mm512_setzero_pd(); 4];
+    for c in chunks {
+        for (q, a) in acc.iter_mut().enumerate() {
+            // SAFETY: `c` holds 32 values, so 8 from 8 · q < 32.
+            let x = unsafe { _mm512_loadu_pd(c.as_ptr().add(8 * q)) };
+            *a = _mm512_add_pd(*a, _mm512_sub_pd(x, x));
+        }
+    }
+    let sum = _mm512_add_pd(_mm512_add_pd(acc[0], acc[1]), _mm512_add_pd(acc[2], acc[3]));
+    // Unordered "not equal": true where a lane is NaN.
+    _mm512_cmp_pd_mask::<_CMP_NEQ_UQ>(sum, _mm512_setzero_pd()) == 0
+        && tail.iter().all(|x| x.is_finite())
+}
+
+/// [`all_finite`]'s portable loop: a flag per lane.
+#[inline(always)]
+fn all_finite_lanes(v: &[f64]) -> bool {
     let (chunks, tail) = v.as_chunks::<8>();
     let mut bad = [false; 8];
     for c in chunks {
@@ -237,14 +271,18 @@ pub(super) fn hidden_layer(out: &mut [f64], bias: &[f64], w: &[f64], x: &[f64]) 
     hidden_loop(out, bias, w, x)
 }
 
-/// [`hidden_loop`] in AVX-512 intrinsics, operation for operation (the same bits), with two
+/// [`hidden_loop`] in AVX-512 intrinsics, operation for operation (the same bits), with
 /// changes the compiler does not make: the weighted sum stays in registers instead of passing
-/// over `out` once per input, and the table of `2^(j/32)` lives in four registers, read by
-/// two-register permutes instead of a gather (gathers are slow on this project's machine).
+/// over `out` once per input; the table of `2^(j/32)` lives in four registers, read by
+/// two-register permutes instead of a gather (gathers are slow on this project's machine);
+/// and four vectors of neurons go through the sigmoid side by side.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 fn hidden_avx512(out: &mut [f64], bias: &[f64], w: &[f64], x: &[f64]) {
     use std::arch::x86_64::*;
+    // Vectors of neurons per step (21 hidden layers of H = 250, paired runs: 4 took 0.87 of
+    // the time of 1, 2 took 0.89).
+    const V: usize = 4;
     let h = out.len();
     assert!(bias.len() == h && w.len() == h * x.len());
     let table: [f64; 32] = std::array::from_fn(|j| f64::from_bits(EXP_TABLE[j]));
@@ -272,46 +310,68 @@ fn hidden_avx512(out: &mut [f64], bias: &[f64], w: &[f64], x: &[f64]) {
         for (f, c) in fact.iter_mut().zip(EXP_INV_FACT) {
             *f = _mm512_set1_pd(c);
         }
+        // The first 16 inputs broadcast once (in a loop, as above), not once per vector of
+        // neurons: 21 hidden layers of a 10-joint episode took 6.4 µs instead of 7.0 µs.
+        let mut xv = [_mm512_setzero_pd(); 16];
+        for (b, &xi) in xv.iter_mut().zip(x) {
+            *b = _mm512_set1_pd(xi);
+        }
+        // `V` vectors of neurons at a time, then one at a time: each vector's sigmoid is a
+        // chain of about 25 dependent operations ending in a division, and one vector per
+        // step left the CPU waiting on it.
         let mut i = 0;
         while i < h {
-            let m = if h - i >= 8 {
-                0xFF
+            let (m, nv) = if h - i >= 8 * V {
+                (0xFF, V)
+            } else if h - i >= 8 {
+                (0xFF, 1)
             } else {
-                ((1u16 << (h - i)) - 1) as __mmask8
+                (((1u16 << (h - i)) - 1) as __mmask8, 1)
             };
-            let mut a = _mm512_maskz_loadu_pd(m, bias.as_ptr().wrapping_add(i));
-            for (col, &xi) in w.chunks_exact(h.max(1)).zip(x) {
-                let wk = _mm512_maskz_loadu_pd(m, col.as_ptr().wrapping_add(i));
-                a = _mm512_add_pd(a, _mm512_mul_pd(wk, _mm512_set1_pd(xi)));
+            let mut a = [_mm512_setzero_pd(); V];
+            for (v, av) in a.iter_mut().enumerate().take(nv) {
+                let at = i + 8 * v;
+                *av = _mm512_maskz_loadu_pd(m, bias.as_ptr().wrapping_add(at));
+                for (ci, (col, &xi)) in w.chunks_exact(h.max(1)).zip(x).enumerate() {
+                    let wk = _mm512_maskz_loadu_pd(m, col.as_ptr().wrapping_add(at));
+                    let xi = if ci < xv.len() {
+                        xv[ci]
+                    } else {
+                        _mm512_set1_pd(xi)
+                    };
+                    *av = _mm512_add_pd(*av, _mm512_mul_pd(wk, xi));
+                }
             }
-            // exp_bounded(clamp(−a)), as written there; max/min return their second operand
-            // when either is NaN, as `clamp` keeps NaN.
-            let v = _mm512_min_pd(
-                hi,
-                _mm512_max_pd(
-                    lo,
-                    _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(a), sign)),
-                ),
-            );
-            let t = _mm512_fmadd_pd(v, log2e32, shift);
-            let n = _mm512_sub_pd(t, shift);
-            let r = _mm512_fnmadd_pd(n, ln2_lo, _mm512_fnmadd_pd(n, ln2_hi, v));
-            let mut p = fact[6];
-            for c in fact[..6].iter().rev() {
-                p = _mm512_fmadd_pd(p, r, *c);
+            for (v, &a) in a.iter().enumerate().take(nv) {
+                // exp_bounded(clamp(−a)), as written there; max/min return their second
+                // operand when either is NaN, as `clamp` keeps NaN.
+                let neg = _mm512_min_pd(
+                    hi,
+                    _mm512_max_pd(
+                        lo,
+                        _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(a), sign)),
+                    ),
+                );
+                let t = _mm512_fmadd_pd(neg, log2e32, shift);
+                let n = _mm512_sub_pd(t, shift);
+                let r = _mm512_fnmadd_pd(n, ln2_lo, _mm512_fnmadd_pd(n, ln2_hi, neg));
+                let mut p = fact[6];
+                for c in fact[..6].iter().rev() {
+                    p = _mm512_fmadd_pd(p, r, *c);
+                }
+                let bits = _mm512_castpd_si512(t);
+                let j = _mm512_and_si512(bits, _mm512_set1_epi64(31));
+                let low = _mm512_permutex2var_pd(t0, j, t1);
+                let high = _mm512_permutex2var_pd(t2, j, t3);
+                let upper = _mm512_test_epi64_mask(j, _mm512_set1_epi64(16));
+                let fraction = _mm512_mask_blend_pd(upper, low, high);
+                let q = _mm512_add_epi64(_mm512_srli_epi64::<5>(bits), _mm512_set1_epi64(1023));
+                let scale = _mm512_castsi512_pd(_mm512_slli_epi64::<52>(q));
+                let e = _mm512_mul_pd(_mm512_mul_pd(p, fraction), scale);
+                let sig = _mm512_div_pd(one, _mm512_add_pd(one, e));
+                _mm512_mask_storeu_pd(out.as_mut_ptr().wrapping_add(i + 8 * v), m, sig);
             }
-            let bits = _mm512_castpd_si512(t);
-            let j = _mm512_and_si512(bits, _mm512_set1_epi64(31));
-            let low = _mm512_permutex2var_pd(t0, j, t1);
-            let high = _mm512_permutex2var_pd(t2, j, t3);
-            let upper = _mm512_test_epi64_mask(j, _mm512_set1_epi64(16));
-            let fraction = _mm512_mask_blend_pd(upper, low, high);
-            let q = _mm512_add_epi64(_mm512_srli_epi64::<5>(bits), _mm512_set1_epi64(1023));
-            let scale = _mm512_castsi512_pd(_mm512_slli_epi64::<52>(q));
-            let e = _mm512_mul_pd(_mm512_mul_pd(p, fraction), scale);
-            let sig = _mm512_div_pd(one, _mm512_add_pd(one, e));
-            _mm512_mask_storeu_pd(out.as_mut_ptr().wrapping_add(i), m, sig);
-            i += 8;
+            i += 8 * nv;
         }
     }
 }
@@ -777,6 +837,32 @@ mod avx512 {
         }
     }
 
+    /// `_mm512_set1_pd(*p)` as one load that broadcasts (`vbroadcastsd` from memory), for
+    /// values that feed a 512-bit and a 256-bit multiply-add. Given the intrinsic, the
+    /// compiler broadcasts such a value to 256 bits from memory and then to 512 bits in a
+    /// register: a shuffle on the multiply-adds' ports for every row and k of `rows_times`,
+    /// where the read-out's 10 outputs take a 512-bit and a 256-bit vector.
+    ///
+    /// # Safety
+    ///
+    /// AVX-512F; `p` is valid for reading one f64.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn broadcast(p: *const f64) -> __m512d {
+        let b;
+        // SAFETY: the caller guarantees that `p` can be read; the instruction reads 8 bytes
+        // there and writes only `b`.
+        unsafe {
+            std::arch::asm!(
+                "vbroadcastsd {b}, qword ptr [{p}]",
+                b = out(zmm_reg) b,
+                p = in(reg) p,
+                options(pure, readonly, nostack, preserves_flags)
+            );
+        }
+        b
+    }
+
     /// Row tiles of 16 (two vectors) by column panels of at most `PANEL` columns: 2 · PANEL
     /// accumulators stay in registers (32 on AVX-512) and every element of `P` is loaded once
     /// per panel.
@@ -868,7 +954,11 @@ mod avx512 {
                     )
                 };
                 for c in 0..NC {
-                    let b = _mm512_set1_pd(*x.add(kk + c * ldx));
+                    let b = if HALF {
+                        broadcast(x.add(kk + c * ldx))
+                    } else {
+                        _mm512_set1_pd(*x.add(kk + c * ldx))
+                    };
                     acc0[c] = _mm512_fmadd_pd(a0, b, acc0[c]);
                     if HALF {
                         acch[c] = _mm256_fmadd_pd(ah, _mm512_castpd512_pd256(b), acch[c]);
@@ -1053,8 +1143,11 @@ mod avx512 {
                     _mm256_setzero_pd()
                 };
                 for t in 0..T {
-                    let ctk = *c.add(rows[t] * ct + k * ck);
-                    let s = _mm512_set1_pd(ctk);
+                    let s = if HALF {
+                        broadcast(c.add(rows[t] * ct + k * ck))
+                    } else {
+                        _mm512_set1_pd(*c.add(rows[t] * ct + k * ck))
+                    };
                     for v in 0..F {
                         acc[t][v] = _mm512_fmadd_pd(bv[v], s, acc[t][v]);
                     }
@@ -1612,9 +1705,16 @@ mod tests {
 
     #[test]
     fn all_finite_finds_any_non_finite_value() {
-        for len in [0usize, 1, 7, 8, 9, 2500] {
-            let mut v: Vec<f64> = (0..len).map(|i| i as f64 - 3.5).collect();
-            assert!(all_finite(&v));
+        for len in [0usize, 1, 7, 8, 9, 31, 32, 33, 64, 2500] {
+            // The largest finite values too, whose difference with themselves is still 0.
+            let mut v: Vec<f64> = (0..len)
+                .map(|i| match i % 5 {
+                    0 => f64::MAX,
+                    1 => -f64::MAX,
+                    _ => i as f64 - 3.5,
+                })
+                .collect();
+            assert!(all_finite(&v) && all_finite_lanes(&v));
             for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
                 for at in [0, len / 2, len.saturating_sub(1)]
                     .into_iter()
@@ -1623,6 +1723,7 @@ mod tests {
                     let keep = v[at];
                     v[at] = bad;
                     assert!(!all_finite(&v), "{bad} at {at} of {len}");
+                    assert!(!all_finite_lanes(&v), "{bad} at {at} of {len}, portable");
                     v[at] = keep;
                 }
             }
@@ -1640,7 +1741,18 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             ((seed >> 11) as f64 / (1u64 << 52) as f64 - 1.0) * 30.0
         };
-        for (h, m) in [(1, 1), (7, 2), (8, 0), (13, 3), (250, 2), (250, 7)] {
+        // Sizes below, at and past 4 vectors (the kernel's step), and more than 16 inputs.
+        for (h, m) in [
+            (1, 1),
+            (7, 2),
+            (8, 0),
+            (13, 3),
+            (32, 2),
+            (41, 1),
+            (250, 2),
+            (250, 7),
+            (40, 18),
+        ] {
             let bias: Vec<f64> = (0..h).map(|_| next()).collect();
             let w: Vec<f64> = (0..h * m).map(|_| next() / 10.0).collect();
             let x: Vec<f64> = (0..m).map(|_| next() / 10.0).collect();
