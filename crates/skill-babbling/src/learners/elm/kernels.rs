@@ -280,8 +280,8 @@ pub(super) fn hidden_layer(out: &mut [f64], bias: &[f64], w: &[f64], x: &[f64]) 
 #[target_feature(enable = "avx512f")]
 fn hidden_avx512(out: &mut [f64], bias: &[f64], w: &[f64], x: &[f64]) {
     use std::arch::x86_64::*;
-    // Vectors of neurons per step (21 hidden layers of H = 250, paired runs: 4 took 0.87 of
-    // the time of 1, 2 took 0.89).
+    // Vectors of neurons per step (21 hidden layers of H = 250, paired runs: 4 one after the
+    // other took 0.87 of the time of 1, 2 took 0.89; 4 step by step, 0.84-0.88 of that).
     const V: usize = 4;
     let h = out.len();
     assert!(bias.len() == h && w.len() == h * x.len());
@@ -316,21 +316,23 @@ fn hidden_avx512(out: &mut [f64], bias: &[f64], w: &[f64], x: &[f64]) {
         for (b, &xi) in xv.iter_mut().zip(x) {
             *b = _mm512_set1_pd(xi);
         }
-        // `V` vectors of neurons at a time, then one at a time: each vector's sigmoid is a
-        // chain of about 25 dependent operations ending in a division, and one vector per
-        // step left the CPU waiting on it.
+        // `V` vectors of neurons at a time (the last ones masked at h): each vector's
+        // sigmoid is a chain of about 25 dependent operations ending in a division, and one
+        // vector per step left the CPU waiting on it.
         let mut i = 0;
         while i < h {
-            let (m, nv) = if h - i >= 8 * V {
-                (0xFF, V)
-            } else if h - i >= 8 {
-                (0xFF, 1)
-            } else {
-                (((1u16 << (h - i)) - 1) as __mmask8, 1)
-            };
+            let mut mv = [0 as __mmask8; V];
+            for (v, mvv) in mv.iter_mut().enumerate() {
+                let left = (h - i).saturating_sub(8 * v);
+                *mvv = if left >= 8 {
+                    0xFF
+                } else {
+                    ((1u16 << left) - 1) as __mmask8
+                };
+            }
             let mut a = [_mm512_setzero_pd(); V];
-            for (v, av) in a.iter_mut().enumerate().take(nv) {
-                let at = i + 8 * v;
+            for (v, av) in a.iter_mut().enumerate() {
+                let (at, m) = (i + 8 * v, mv[v]);
                 *av = _mm512_maskz_loadu_pd(m, bias.as_ptr().wrapping_add(at));
                 for (ci, (col, &xi)) in w.chunks_exact(h.max(1)).zip(x).enumerate() {
                     let wk = _mm512_maskz_loadu_pd(m, col.as_ptr().wrapping_add(at));
@@ -342,24 +344,29 @@ fn hidden_avx512(out: &mut [f64], bias: &[f64], w: &[f64], x: &[f64]) {
                     *av = _mm512_add_pd(*av, _mm512_mul_pd(wk, xi));
                 }
             }
-            for (v, &a) in a.iter().enumerate().take(nv) {
+            // Step by step across the vectors, so that the CPU always has independent work.
+            let mut neg = [_mm512_setzero_pd(); V];
+            let mut t = [_mm512_setzero_pd(); V];
+            let mut r = [_mm512_setzero_pd(); V];
+            let mut p = [fact[6]; V];
+            for v in 0..V {
                 // exp_bounded(clamp(−a)), as written there; max/min return their second
                 // operand when either is NaN, as `clamp` keeps NaN.
-                let neg = _mm512_min_pd(
-                    hi,
-                    _mm512_max_pd(
-                        lo,
-                        _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(a), sign)),
-                    ),
-                );
-                let t = _mm512_fmadd_pd(neg, log2e32, shift);
-                let n = _mm512_sub_pd(t, shift);
-                let r = _mm512_fnmadd_pd(n, ln2_lo, _mm512_fnmadd_pd(n, ln2_hi, neg));
-                let mut p = fact[6];
-                for c in fact[..6].iter().rev() {
-                    p = _mm512_fmadd_pd(p, r, *c);
+                let minus = _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(a[v]), sign));
+                neg[v] = _mm512_min_pd(hi, _mm512_max_pd(lo, minus));
+                t[v] = _mm512_fmadd_pd(neg[v], log2e32, shift);
+            }
+            for v in 0..V {
+                let n = _mm512_sub_pd(t[v], shift);
+                r[v] = _mm512_fnmadd_pd(n, ln2_lo, _mm512_fnmadd_pd(n, ln2_hi, neg[v]));
+            }
+            for c in fact[..6].iter().rev() {
+                for v in 0..V {
+                    p[v] = _mm512_fmadd_pd(p[v], r[v], *c);
                 }
-                let bits = _mm512_castpd_si512(t);
+            }
+            for v in 0..V {
+                let bits = _mm512_castpd_si512(t[v]);
                 let j = _mm512_and_si512(bits, _mm512_set1_epi64(31));
                 let low = _mm512_permutex2var_pd(t0, j, t1);
                 let high = _mm512_permutex2var_pd(t2, j, t3);
@@ -367,11 +374,13 @@ fn hidden_avx512(out: &mut [f64], bias: &[f64], w: &[f64], x: &[f64]) {
                 let fraction = _mm512_mask_blend_pd(upper, low, high);
                 let q = _mm512_add_epi64(_mm512_srli_epi64::<5>(bits), _mm512_set1_epi64(1023));
                 let scale = _mm512_castsi512_pd(_mm512_slli_epi64::<52>(q));
-                let e = _mm512_mul_pd(_mm512_mul_pd(p, fraction), scale);
-                let sig = _mm512_div_pd(one, _mm512_add_pd(one, e));
-                _mm512_mask_storeu_pd(out.as_mut_ptr().wrapping_add(i + 8 * v), m, sig);
+                let e = _mm512_mul_pd(_mm512_mul_pd(p[v], fraction), scale);
+                t[v] = _mm512_div_pd(one, _mm512_add_pd(one, e));
             }
-            i += 8 * nv;
+            for (v, sig) in t.iter().enumerate() {
+                _mm512_mask_storeu_pd(out.as_mut_ptr().wrapping_add(i + 8 * v), mv[v], *sig);
+            }
+            i += 8 * V;
         }
     }
 }
