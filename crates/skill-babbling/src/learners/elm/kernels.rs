@@ -271,18 +271,17 @@ pub(super) fn hidden_layer(out: &mut [f64], bias: &[f64], w: &[f64], x: &[f64]) 
     hidden_loop(out, bias, w, x)
 }
 
-/// [`hidden_loop`] in AVX-512 intrinsics, operation for operation (the same bits), with
+/// [`hidden_loop`] in AVX-512 intrinsics, operation for operation (the same bits), with two
 /// changes the compiler does not make: the weighted sum stays in registers instead of passing
-/// over `out` once per input; the table of `2^(j/32)` lives in four registers, read by
-/// two-register permutes instead of a gather (gathers are slow on this project's machine);
-/// and four vectors of neurons go through the sigmoid side by side.
+/// over `out` once per input, and the table of `2^(j/32)` lives in four registers, read by
+/// two-register permutes instead of a gather (gathers are slow on this project's machine).
+/// (Four vectors per step, their sigmoids interleaved, ran faster in a loop of hidden layers
+/// alone but slower in the episode: 10th percentiles of 10 alternating runs, 74.9 against
+/// 73.4 µs, and a single layer took 1.4× as long.)
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 fn hidden_avx512(out: &mut [f64], bias: &[f64], w: &[f64], x: &[f64]) {
     use std::arch::x86_64::*;
-    // Vectors of neurons per step (21 hidden layers of H = 250, paired runs: 4 one after the
-    // other took 0.87 of the time of 1, 2 took 0.89; 4 step by step, 0.84-0.88 of that).
-    const V: usize = 4;
     let h = out.len();
     assert!(bias.len() == h && w.len() == h * x.len());
     let table: [f64; 32] = std::array::from_fn(|j| f64::from_bits(EXP_TABLE[j]));
@@ -310,77 +309,46 @@ fn hidden_avx512(out: &mut [f64], bias: &[f64], w: &[f64], x: &[f64]) {
         for (f, c) in fact.iter_mut().zip(EXP_INV_FACT) {
             *f = _mm512_set1_pd(c);
         }
-        // The first 16 inputs broadcast once (in a loop, as above), not once per vector of
-        // neurons: 21 hidden layers of a 10-joint episode took 6.4 µs instead of 7.0 µs.
-        let mut xv = [_mm512_setzero_pd(); 16];
-        for (b, &xi) in xv.iter_mut().zip(x) {
-            *b = _mm512_set1_pd(xi);
-        }
-        // `V` vectors of neurons at a time (the last ones masked at h): each vector's
-        // sigmoid is a chain of about 25 dependent operations ending in a division, and one
-        // vector per step left the CPU waiting on it.
         let mut i = 0;
         while i < h {
-            let mut mv = [0 as __mmask8; V];
-            for (v, mvv) in mv.iter_mut().enumerate() {
-                let left = (h - i).saturating_sub(8 * v);
-                *mvv = if left >= 8 {
-                    0xFF
-                } else {
-                    ((1u16 << left) - 1) as __mmask8
-                };
+            let m = if h - i >= 8 {
+                0xFF
+            } else {
+                ((1u16 << (h - i)) - 1) as __mmask8
+            };
+            let mut a = _mm512_maskz_loadu_pd(m, bias.as_ptr().wrapping_add(i));
+            for (col, &xi) in w.chunks_exact(h.max(1)).zip(x) {
+                let wk = _mm512_maskz_loadu_pd(m, col.as_ptr().wrapping_add(i));
+                a = _mm512_add_pd(a, _mm512_mul_pd(wk, _mm512_set1_pd(xi)));
             }
-            let mut a = [_mm512_setzero_pd(); V];
-            for (v, av) in a.iter_mut().enumerate() {
-                let (at, m) = (i + 8 * v, mv[v]);
-                *av = _mm512_maskz_loadu_pd(m, bias.as_ptr().wrapping_add(at));
-                for (ci, (col, &xi)) in w.chunks_exact(h.max(1)).zip(x).enumerate() {
-                    let wk = _mm512_maskz_loadu_pd(m, col.as_ptr().wrapping_add(at));
-                    let xi = if ci < xv.len() {
-                        xv[ci]
-                    } else {
-                        _mm512_set1_pd(xi)
-                    };
-                    *av = _mm512_add_pd(*av, _mm512_mul_pd(wk, xi));
-                }
-            }
-            // Step by step across the vectors, so that the CPU always has independent work.
-            let mut neg = [_mm512_setzero_pd(); V];
-            let mut t = [_mm512_setzero_pd(); V];
-            let mut r = [_mm512_setzero_pd(); V];
-            let mut p = [fact[6]; V];
-            for v in 0..V {
-                // exp_bounded(clamp(−a)), as written there; max/min return their second
-                // operand when either is NaN, as `clamp` keeps NaN.
-                let minus = _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(a[v]), sign));
-                neg[v] = _mm512_min_pd(hi, _mm512_max_pd(lo, minus));
-                t[v] = _mm512_fmadd_pd(neg[v], log2e32, shift);
-            }
-            for v in 0..V {
-                let n = _mm512_sub_pd(t[v], shift);
-                r[v] = _mm512_fnmadd_pd(n, ln2_lo, _mm512_fnmadd_pd(n, ln2_hi, neg[v]));
-            }
+            // exp_bounded(clamp(−a)), as written there; max/min return their second operand
+            // when either is NaN, as `clamp` keeps NaN.
+            let v = _mm512_min_pd(
+                hi,
+                _mm512_max_pd(
+                    lo,
+                    _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(a), sign)),
+                ),
+            );
+            let t = _mm512_fmadd_pd(v, log2e32, shift);
+            let n = _mm512_sub_pd(t, shift);
+            let r = _mm512_fnmadd_pd(n, ln2_lo, _mm512_fnmadd_pd(n, ln2_hi, v));
+            let mut p = fact[6];
             for c in fact[..6].iter().rev() {
-                for v in 0..V {
-                    p[v] = _mm512_fmadd_pd(p[v], r[v], *c);
-                }
+                p = _mm512_fmadd_pd(p, r, *c);
             }
-            for v in 0..V {
-                let bits = _mm512_castpd_si512(t[v]);
-                let j = _mm512_and_si512(bits, _mm512_set1_epi64(31));
-                let low = _mm512_permutex2var_pd(t0, j, t1);
-                let high = _mm512_permutex2var_pd(t2, j, t3);
-                let upper = _mm512_test_epi64_mask(j, _mm512_set1_epi64(16));
-                let fraction = _mm512_mask_blend_pd(upper, low, high);
-                let q = _mm512_add_epi64(_mm512_srli_epi64::<5>(bits), _mm512_set1_epi64(1023));
-                let scale = _mm512_castsi512_pd(_mm512_slli_epi64::<52>(q));
-                let e = _mm512_mul_pd(_mm512_mul_pd(p[v], fraction), scale);
-                t[v] = _mm512_div_pd(one, _mm512_add_pd(one, e));
-            }
-            for (v, sig) in t.iter().enumerate() {
-                _mm512_mask_storeu_pd(out.as_mut_ptr().wrapping_add(i + 8 * v), mv[v], *sig);
-            }
-            i += 8 * V;
+            let bits = _mm512_castpd_si512(t);
+            let j = _mm512_and_si512(bits, _mm512_set1_epi64(31));
+            let low = _mm512_permutex2var_pd(t0, j, t1);
+            let high = _mm512_permutex2var_pd(t2, j, t3);
+            let upper = _mm512_test_epi64_mask(j, _mm512_set1_epi64(16));
+            let fraction = _mm512_mask_blend_pd(upper, low, high);
+            let q = _mm512_add_epi64(_mm512_srli_epi64::<5>(bits), _mm512_set1_epi64(1023));
+            let scale = _mm512_castsi512_pd(_mm512_slli_epi64::<52>(q));
+            let e = _mm512_mul_pd(_mm512_mul_pd(p, fraction), scale);
+            let sig = _mm512_div_pd(one, _mm512_add_pd(one, e));
+            _mm512_mask_storeu_pd(out.as_mut_ptr().wrapping_add(i), m, sig);
+            i += 8;
         }
     }
 }
