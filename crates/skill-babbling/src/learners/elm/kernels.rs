@@ -818,7 +818,9 @@ mod avx512 {
     /// values that feed a 512-bit and a 256-bit multiply-add. Given the intrinsic, the
     /// compiler broadcasts such a value to 256 bits from memory and then to 512 bits in a
     /// register: a shuffle on the multiply-adds' ports for every row and k of `rows_times`,
-    /// where the read-out's 10 outputs take a 512-bit and a 256-bit vector.
+    /// where the read-out's 10 outputs take a 512-bit and a 256-bit vector (the predictions
+    /// of 11 targets and the read-out step of 250 rows, paired runs in one process: 0.86 of
+    /// the time). A single row waits on its sums' latency instead, and keeps the intrinsic.
     ///
     /// # Safety
     ///
@@ -1120,7 +1122,7 @@ mod avx512 {
                     _mm256_setzero_pd()
                 };
                 for t in 0..T {
-                    let s = if HALF {
+                    let s = if HALF && T > 1 {
                         broadcast(c.add(rows[t] * ct + k * ck))
                     } else {
                         _mm512_set1_pd(*c.add(rows[t] * ct + k * ck))
