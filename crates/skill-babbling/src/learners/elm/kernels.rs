@@ -847,42 +847,39 @@ mod avx512 {
     /// per panel.
     const PANEL: usize = 12;
 
-    /// `U[:, ..NC] = α A X[:, ..NC]` for the m × k matrix `A`
-    /// with leading dimension `lda` and the leading dimensions `ldx`, `ldu` of `X` and `U`.
-    ///
-    /// # Safety
-    ///
-    /// AVX-512F and VL; `a` points at k columns of `lda ≥ m` values, `x` at NC columns of
-    /// `ldx ≥ k` values, `u` at NC columns of `ldu ≥ m` values.
-    #[allow(clippy::too_many_arguments)]
-    #[target_feature(enable = "avx512f,avx512vl")]
-    unsafe fn panel<const NC: usize>(
+    /// The operands of one column panel of [`product`]: `U` (m × NC, column-major), the
+    /// m × k matrix `A` with leading dimension `lda`, and `X` (k × NC, column-major).
+    #[derive(Clone, Copy)]
+    struct Panel {
         u: *mut f64,
-        ldu: usize,
         a: *const f64,
         lda: usize,
         m: usize,
         k: usize,
         x: *const f64,
-        ldx: usize,
-        alpha: f64,
-    ) {
-        // SAFETY (whole body): every access of `a` and `u` is a masked load or store whose
-        // enabled lanes are rows < m of a column < k (of `a`) or < NC (of `u`), and `x` is
-        // read at rows < k of columns < NC; disabled lanes touch no memory, and their
-        // addresses are formed with `wrapping_add` so that none is computed out of bounds.
+    }
+
+    /// `U = α A X` for the panel `op`, by row tiles of 16.
+    ///
+    /// # Safety
+    ///
+    /// AVX-512F and VL; `op.a` points at k columns of `lda ≥ m` values, `op.x` at NC columns
+    /// of k values, `op.u` at NC columns of m values.
+    #[target_feature(enable = "avx512f,avx512vl")]
+    unsafe fn panel<const NC: usize>(op: Panel, alpha: f64) {
+        // SAFETY: as the caller's, with i0 < m (and m − i0 ≤ 12 for the half tile).
         #[allow(unused_unsafe)]
         unsafe {
             let va = _mm512_set1_pd(alpha);
             let mut i0 = 0;
-            while i0 < m {
-                if m - i0 <= 12 {
+            while i0 < op.m {
+                if op.m - i0 <= 12 {
                     // The last 12 or fewer rows: a 256-bit second vector, which costs half a
                     // 512-bit one on this project's machine (AMD Zen 4), as in `rows_times`.
-                    panel_rows::<NC, true>(u, ldu, a, lda, m, k, x, ldx, va, i0);
+                    panel_rows::<NC, true>(op, va, i0);
                     break;
                 }
-                panel_rows::<NC, false>(u, ldu, a, lda, m, k, x, ldx, va, i0);
+                panel_rows::<NC, false>(op, va, i0);
                 i0 += 16;
             }
         }
@@ -894,22 +891,14 @@ mod avx512 {
     /// # Safety
     ///
     /// As [`panel`], with `i0 < m` (and `m − i0 ≤ 12` with `HALF`).
-    #[allow(clippy::too_many_arguments)]
     #[inline]
     #[target_feature(enable = "avx512f,avx512vl")]
-    unsafe fn panel_rows<const NC: usize, const HALF: bool>(
-        u: *mut f64,
-        ldu: usize,
-        a: *const f64,
-        lda: usize,
-        m: usize,
-        k: usize,
-        x: *const f64,
-        ldx: usize,
-        va: __m512d,
-        i0: usize,
-    ) {
-        // SAFETY (whole body): as in `panel`.
+    unsafe fn panel_rows<const NC: usize, const HALF: bool>(op: Panel, va: __m512d, i0: usize) {
+        let Panel { u, a, lda, m, k, x } = op;
+        // SAFETY (whole body): every access of `a` and `u` is a masked load or store whose
+        // enabled lanes are rows < m of a column < k (of `a`) or < NC (of `u`), and `x` is
+        // read at rows < k of columns < NC; disabled lanes touch no memory, and their
+        // addresses are formed with `wrapping_add` so that none is computed out of bounds.
         #[allow(unused_unsafe)]
         unsafe {
             let m0 = lanes(m - i0);
@@ -934,9 +923,9 @@ mod avx512 {
                 };
                 for c in 0..NC {
                     let b = if HALF {
-                        broadcast(x.add(kk + c * ldx))
+                        broadcast(x.add(kk + c * k))
                     } else {
-                        _mm512_set1_pd(*x.add(kk + c * ldx))
+                        _mm512_set1_pd(*x.add(kk + c * k))
                     };
                     acc0[c] = _mm512_fmadd_pd(a0, b, acc0[c]);
                     if HALF {
@@ -947,7 +936,7 @@ mod avx512 {
                 }
             }
             for c in 0..NC {
-                let out = u.wrapping_add(i0 + c * ldu);
+                let out = u.wrapping_add(i0 + c * m);
                 _mm512_mask_storeu_pd(out, m0, _mm512_mul_pd(va, acc0[c]));
                 if HALF {
                     let r1 = _mm256_mul_pd(_mm512_castpd512_pd256(va), acch[c]);
@@ -981,23 +970,30 @@ mod avx512 {
         let mut c0 = 0;
         while c0 < n {
             let nc = (n - c0).min(PANEL);
-            let (u, x, a) = (u[c0 * m..].as_mut_ptr(), x[c0 * k..].as_ptr(), a.as_ptr());
+            let op = Panel {
+                u: u[c0 * m..].as_mut_ptr(),
+                a: a.as_ptr(),
+                lda,
+                m,
+                k,
+                x: x[c0 * k..].as_ptr(),
+            };
             // SAFETY: columns c0..c0 + nc of `u` and `x` exist (nc ≤ n − c0), and the caller
             // guarantees the CPU feature and the lengths.
             unsafe {
                 match nc {
-                    1 => panel::<1>(u, m, a, lda, m, k, x, k, alpha),
-                    2 => panel::<2>(u, m, a, lda, m, k, x, k, alpha),
-                    3 => panel::<3>(u, m, a, lda, m, k, x, k, alpha),
-                    4 => panel::<4>(u, m, a, lda, m, k, x, k, alpha),
-                    5 => panel::<5>(u, m, a, lda, m, k, x, k, alpha),
-                    6 => panel::<6>(u, m, a, lda, m, k, x, k, alpha),
-                    7 => panel::<7>(u, m, a, lda, m, k, x, k, alpha),
-                    8 => panel::<8>(u, m, a, lda, m, k, x, k, alpha),
-                    9 => panel::<9>(u, m, a, lda, m, k, x, k, alpha),
-                    10 => panel::<10>(u, m, a, lda, m, k, x, k, alpha),
-                    11 => panel::<11>(u, m, a, lda, m, k, x, k, alpha),
-                    _ => panel::<PANEL>(u, m, a, lda, m, k, x, k, alpha),
+                    1 => panel::<1>(op, alpha),
+                    2 => panel::<2>(op, alpha),
+                    3 => panel::<3>(op, alpha),
+                    4 => panel::<4>(op, alpha),
+                    5 => panel::<5>(op, alpha),
+                    6 => panel::<6>(op, alpha),
+                    7 => panel::<7>(op, alpha),
+                    8 => panel::<8>(op, alpha),
+                    9 => panel::<9>(op, alpha),
+                    10 => panel::<10>(op, alpha),
+                    11 => panel::<11>(op, alpha),
+                    _ => panel::<PANEL>(op, alpha),
                 }
             }
             c0 += nc;
