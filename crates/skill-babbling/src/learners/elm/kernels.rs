@@ -12,7 +12,7 @@ use faer::linalg::matmul::matmul;
 use faer::linalg::matmul::triangular::{self, BlockStructure};
 use faer::{Accum, MatMut, MatRef, Par};
 
-/// Partial sums of [`dot`]: as many as an AVX-512 vector has lanes, so that [`gram_upper`]
+/// Partial sums of [`dot`]: as many as an AVX-512 vector has lanes, so that [`gram`]
 /// needs one multiplication and one addition per pair and 8 values (four sums took twice the
 /// instructions with AVX-512; the predictions' read-out was about 5 % of a 10-joint episode).
 const SUMS: usize = 8;
@@ -93,28 +93,36 @@ fn all_finite_lanes(v: &[f64]) -> bool {
     !bad.contains(&true) && tail.iter().all(|x| x.is_finite())
 }
 
-/// `g[i + k · r] = dot(u_i, h_k)` for `i ≤ k < r`, with `u_i` and `h_k` the columns of the
-/// column-major `n × r` matrices `u` and `hm`: the upper triangle of the batch RLS update's
-/// `G = Uᵀ H`, each entry with the bits of [`dot`] (entries below the diagonal are left as
-/// they are).
+/// `g[i + k · ri] = dot(u_i, h_k)` for `i < ri`, `k < rk` (with `upper`, only `i ≤ k`), with
+/// `u_i` and `h_k` the columns of the column-major `n × ri` and `n × rk` matrices `u` and `hm`:
+/// the batch RLS update's `G = Uᵀ H` (its upper triangle) and the deferred downdate's
+/// `Yᵀ H`, each entry with the bits of [`dot`] (entries left out are left as they are).
 ///
 /// The pairs are summed by blocks of up to 4 × 4, their sums interleaved: one [`dot`] waits
 /// on its additions' latency, and one load per column per pair (mostly across cache lines
 /// since columns of H = 250 values start anywhere) took about 2.4 µs of a 10-joint episode.
-pub(super) fn gram_upper(u: &[f64], hm: &[f64], n: usize, r: usize, g: &mut [f64]) {
-    assert!(u.len() == n * r && hm.len() == n * r && g.len() == r * r);
+pub(super) fn gram(
+    u: &[f64],
+    hm: &[f64],
+    n: usize,
+    ri: usize,
+    rk: usize,
+    upper: bool,
+    g: &mut [f64],
+) {
+    assert!(u.len() == n * ri && hm.len() == n * rk && g.len() == ri * rk);
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512f") {
             // SAFETY: the CPU supports AVX-512F, checked just above.
-            return unsafe { gram_upper_avx512(u, hm, n, r, g) };
+            return unsafe { gram_avx512(u, hm, n, ri, rk, upper, g) };
         }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2, checked just above.
-            return unsafe { gram_upper_avx2(u, hm, n, r, g) };
+            return unsafe { gram_avx2(u, hm, n, ri, rk, upper, g) };
         }
     }
-    gram_upper_loop(u, hm, n, r, g)
+    gram_loop(u, hm, n, ri, rk, upper, g)
 }
 
 /// Calls `kernel::<BI, BK>(args…)` for the block size `(bi, bk)`, each at most 4.
@@ -135,26 +143,27 @@ macro_rules! gram_block_sized {
     };
 }
 
-/// [`gram_upper`] with `kernel::<BI, BK>(u, hm, n, i0, k0, sums)` summing the pairs
-/// `(i0 + a, k0 + b)`, `a < BI`, `b < BK`: the blocks of up to 4 × 4 pairs that hold some
-/// `i ≤ k`, whose upper pairs are kept; each step of a block loads its 4 + 4 columns once for
-/// its 16 sums. A macro, not a function taking a closure: a closure does not inherit its
-/// caller's target features (intrinsics called in one were not inlined). The AVX-512 kernel
-/// is written in intrinsics because the portable one, compiled with AVX-512, took 9 % of a
-/// 10-joint episode against about 2 %.
-macro_rules! gram_upper_by {
-    ($kernel:ident, $u:expr, $hm:expr, $n:expr, $r:expr, $g:expr) => {{
-        let (u, hm, n, r, g): (&[f64], &[f64], usize, usize, &mut [f64]) = ($u, $hm, $n, $r, $g);
-        for i0 in (0..r).step_by(4) {
-            let bi = (r - i0).min(4);
-            for k0 in (i0..r).step_by(4) {
-                let bk = (r - k0).min(4);
+/// [`gram`] with `kernel::<BI, BK>(u, hm, n, i0, k0, sums)` summing the pairs
+/// `(i0 + a, k0 + b)`, `a < BI`, `b < BK`: the blocks of up to 4 × 4 pairs (with `upper`, those
+/// that hold some `i ≤ k`, whose upper pairs are kept); each step of a block loads its 4 + 4
+/// columns once for its 16 sums. A macro, not a function taking a closure: a closure does not
+/// inherit its caller's target features (intrinsics called in one were not inlined). The
+/// AVX-512 kernel is written in intrinsics because the portable one, compiled with AVX-512,
+/// took 9 % of a 10-joint episode against about 2 %.
+macro_rules! gram_by {
+    ($kernel:ident, $u:expr, $hm:expr, $n:expr, $ri:expr, $rk:expr, $upper:expr, $g:expr) => {{
+        let (u, hm, n, ri, rk, upper, g): (&[f64], &[f64], usize, usize, usize, bool, &mut [f64]) =
+            ($u, $hm, $n, $ri, $rk, $upper, $g);
+        for i0 in (0..ri).step_by(4) {
+            let bi = (ri - i0).min(4);
+            for k0 in (if upper { i0 } else { 0 }..rk).step_by(4) {
+                let bk = (rk - k0).min(4);
                 let mut sums = [[0.0; 4]; 4];
                 gram_block_sized!($kernel, bi, bk, (u, hm, n, i0, k0, &mut sums));
                 for (a, row) in sums.iter().enumerate().take(bi) {
                     for (b, sum) in row.iter().enumerate().take(bk) {
-                        if i0 + a <= k0 + b {
-                            g[i0 + a + (k0 + b) * r] = *sum;
+                        if !upper || i0 + a <= k0 + b {
+                            g[i0 + a + (k0 + b) * ri] = *sum;
                         }
                     }
                 }
@@ -165,22 +174,22 @@ macro_rules! gram_upper_by {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-fn gram_upper_avx512(u: &[f64], hm: &[f64], n: usize, r: usize, g: &mut [f64]) {
+fn gram_avx512(u: &[f64], hm: &[f64], n: usize, ri: usize, rk: usize, upper: bool, g: &mut [f64]) {
     use avx512::gram_block;
-    // SAFETY: the CPU has AVX-512F (see `gram_upper`), and every block's columns exist
-    // (`gram_upper` asserted the lengths).
-    unsafe { gram_upper_by!(gram_block, u, hm, n, r, g) }
+    // SAFETY: the CPU has AVX-512F (see `gram`), and every block's columns exist (`gram`
+    // asserted the lengths).
+    unsafe { gram_by!(gram_block, u, hm, n, ri, rk, upper, g) }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn gram_upper_avx2(u: &[f64], hm: &[f64], n: usize, r: usize, g: &mut [f64]) {
-    gram_upper_loop(u, hm, n, r, g)
+fn gram_avx2(u: &[f64], hm: &[f64], n: usize, ri: usize, rk: usize, upper: bool, g: &mut [f64]) {
+    gram_loop(u, hm, n, ri, rk, upper, g)
 }
 
 #[inline(always)]
-fn gram_upper_loop(u: &[f64], hm: &[f64], n: usize, r: usize, g: &mut [f64]) {
-    gram_upper_by!(gram_block_loop, u, hm, n, r, g)
+fn gram_loop(u: &[f64], hm: &[f64], n: usize, ri: usize, rk: usize, upper: bool, g: &mut [f64]) {
+    gram_by!(gram_block_loop, u, hm, n, ri, rk, upper, g)
 }
 
 /// `sums[a][b] = dot(u_{i0+a}, h_{k0+b})` for `a < I`, `b < K`, summed together in portable
@@ -211,7 +220,7 @@ fn gram_block_loop<const I: usize, const K: usize>(
     finish_block(&xs, &ys, body, &acc, sums);
 }
 
-/// The columns `u_{i0..i0+I}` and `h_{k0..k0+K}` of a block of [`gram_upper`]'s pairs.
+/// The columns `u_{i0..i0+I}` and `h_{k0..k0+K}` of a block of [`gram`]'s pairs.
 #[inline(always)]
 fn block_columns<'a, const I: usize, const K: usize>(
     u: &'a [f64],
@@ -1160,7 +1169,7 @@ mod avx512 {
         }
     }
 
-    /// See [`super::gram_upper_avx512`]: `sums[a][b] = dot(u_{i0+a}, h_{k0+b})` for
+    /// See [`super::gram_avx512`]: `sums[a][b] = dot(u_{i0+a}, h_{k0+b})` for
     /// `a < I`, `b < K`, each lane's sum a multiplication and an addition per step as in
     /// [`super::dot`].
     ///
@@ -1627,33 +1636,44 @@ mod tests {
         }
     }
 
-    /// Every entry of [`gram_upper`] has the bits of [`dot`] (on this CPU's path and the
-    /// portable one), and is the plain sum to rounding; entries below the diagonal are not
+    /// Every entry of [`gram`] has the bits of [`dot`] (on this CPU's path and the portable
+    /// one), and is the plain sum to rounding; with `upper`, entries below the diagonal are not
     /// written.
     #[test]
-    fn gram_upper_equals_dot_per_pair() {
-        for (n, r) in [(1, 1), (7, 3), (8, 9), (250, 10), (250, 20), (33, 17)] {
-            let u: Vec<f64> = (0..n * r)
+    fn gram_equals_dot_per_pair() {
+        let sizes = [
+            (1, 1, 1),
+            (7, 3, 3),
+            (8, 9, 9),
+            (250, 10, 10),
+            (250, 20, 20),
+            (33, 17, 17),
+        ];
+        let rectangular = [(250, 10, 10), (250, 20, 10), (9, 5, 7), (33, 1, 6)];
+        let cases = sizes.iter().map(|&s| (s, true));
+        for ((n, ri, rk), upper) in cases.chain(rectangular.iter().map(|&s| (s, false))) {
+            let u: Vec<f64> = (0..n * ri)
                 .map(|i| ((i * 37) % 101) as f64 / 50.0 - 1.0)
                 .collect();
-            let hm: Vec<f64> = (0..n * r)
+            let hm: Vec<f64> = (0..n * rk)
                 .map(|i| ((i * 13) % 29) as f64 / 14.0 - 1.0)
                 .collect();
-            let mut g = vec![f64::NAN; r * r];
-            gram_upper(&u, &hm, n, r, &mut g);
-            let mut portable = vec![f64::NAN; r * r];
-            gram_upper_loop(&u, &hm, n, r, &mut portable);
+            let mut g = vec![f64::NAN; ri * rk];
+            gram(&u, &hm, n, ri, rk, upper, &mut g);
+            let mut portable = vec![f64::NAN; ri * rk];
+            gram_loop(&u, &hm, n, ri, rk, upper, &mut portable);
             let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-            assert_eq!(bits(&g), bits(&portable), "portable path, n = {n}, r = {r}");
-            for k in 0..r {
-                for i in 0..r {
-                    let got = g[i + k * r];
-                    if i > k {
+            let case = format!("n = {n}, {ri} × {rk}, upper = {upper}");
+            assert_eq!(bits(&g), bits(&portable), "portable path, {case}");
+            for k in 0..rk {
+                for i in 0..ri {
+                    let got = g[i + k * ri];
+                    if upper && i > k {
                         assert!(got.is_nan());
                         continue;
                     }
                     let (ui, hk) = (&u[i * n..(i + 1) * n], &hm[k * n..(k + 1) * n]);
-                    assert_eq!(got.to_bits(), dot(ui, hk).to_bits(), "n = {n}, ({i}, {k})");
+                    assert_eq!(got.to_bits(), dot(ui, hk).to_bits(), "{case}, ({i}, {k})");
                     let plain: f64 = ui.iter().zip(hk).map(|(a, b)| a * b).sum();
                     assert!((got - plain).abs() <= 1e-13 * (1.0 + plain.abs()));
                 }

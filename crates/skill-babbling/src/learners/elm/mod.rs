@@ -6,7 +6,10 @@
 //! stored in full, so that `P H` is one ordinary product (a triangle-only storage was measured
 //! 2.5× slower, because `P H` then needs two triangular products), but the batch update's
 //! rank-R downdate computes only the lower triangle and writes each of its tiles mirrored in
-//! the same pass, so `P` stays exactly symmetric whatever the rounding.
+//! the same pass, so `P` stays exactly symmetric whatever the rounding. An episode of fewer
+//! than [`DEFERRED_RANK`] samples leaves its downdate pending (`P̂ = p − Y Yᵀ`, `Y` H × R) and
+//! the next episode applies both at once: the pass over `P` and its mirror then serve twice
+//! the columns, and the next `P H` adds `Y (Yᵀ H)`, a product of R × H × R.
 
 mod kernels;
 mod rls;
@@ -139,8 +142,11 @@ pub struct Elm {
     /// H × N, row-major: row k holds neuron k's weights of every output (saved column-major,
     /// as before; see [`ElmFile`]).
     w_out: Vec<f64>,
-    /// H × H column-major, symmetric, columns on cache lines. `P = p_scale · p`.
+    /// H × H column-major, symmetric, columns on cache lines. `P = p_scale · (p − Y Yᵀ)`.
     p: LineMatrix,
+    /// `Y`: H × R' column-major, R' < [`DEFERRED_RANK`], the downdate of `p` that the next
+    /// batch update applies together with its own (empty when none is pending).
+    pending: Vec<f64>,
     p_scale: f64,
     samples_seen: u64,
     /// Work buffers of the updates; not part of the model's state, so neither saved nor read
@@ -161,6 +167,9 @@ struct ElmFile {
     bias: Vec<f64>,
     w_out: Vec<f64>,
     p: LineMatrix,
+    /// Absent in files written before the downdate could be deferred.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pending: Vec<f64>,
     p_scale: f64,
     samples_seen: u64,
 }
@@ -182,6 +191,7 @@ impl From<Elm> for ElmFile {
             w_inp: m.w_inp,
             bias: m.bias,
             p: m.p,
+            pending: m.pending,
             p_scale: m.p_scale,
             samples_seen: m.samples_seen,
         }
@@ -207,6 +217,7 @@ impl TryFrom<ElmFile> for Elm {
             w_inp: f.w_inp,
             bias: f.bias,
             p: f.p,
+            pending: f.pending,
             p_scale: f.p_scale,
             samples_seen: f.samples_seen,
             scratch: Box::default(),
@@ -240,6 +251,10 @@ struct Scratch {
     m: Vec<f64>,
     /// H × R, column-major: `Z = U T diag(√(λ^k β_k))`.
     z: Vec<f64>,
+    /// R' × R, column-major: `Yᵀ H` for a pending downdate `Y` (H × R').
+    yh: Vec<f64>,
+    /// H × R, column-major: `Y (Yᵀ H)`.
+    v: Vec<f64>,
     /// H: one sample's hidden activations (sequential rule).
     hv: Vec<f64>,
     /// H: `P̂ h` (sequential rule).
@@ -260,6 +275,13 @@ struct Scratch {
 /// negative `hᵀ P h`, then non-finite weights, at episode 1 155 669 with the ELM and 1 089 070
 /// with the hybrid). With λ = 1 − 10⁻⁶ the cap is reached after about 6.9 · 10⁶ samples.
 pub const P_GROWTH_CAP: f64 = 1e3;
+
+/// The fewest columns a batch update's downdate of `P` applies at once: an episode of fewer
+/// samples leaves its downdate to the next (see the [module docs](self)). At H = 250 the
+/// rank-update kernel took 20.2 µs for R = 10 and 31.7 µs for R = 20 (least of 15 × 200
+/// calls), so the planar arm's episodes of 10 samples each save about 4 µs of it, less the
+/// 1-2 µs of `Y (Yᵀ H)`. The rounding differs from an immediate downdate, not the algorithm.
+pub const DEFERRED_RANK: usize = 20;
 
 impl Learner for Valid<ElmParams> {
     type Model = Elm;
@@ -318,6 +340,7 @@ impl Elm {
             bias,
             w_out: vec![0.0; h * n],
             p: LineMatrix::zeros(h),
+            pending: Vec::new(),
             p_scale: 1.0,
             samples_seen: 1,
             scratch: Box::default(),
@@ -433,7 +456,8 @@ impl Elm {
         }
     }
 
-    /// Whether `P` is exactly (bitwise) symmetric, for tests.
+    /// Whether `P` is exactly (bitwise) symmetric, for tests. (A pending downdate `Y Yᵀ` is
+    /// symmetric by construction: entry (i, j) sums the same products as (j, i).)
     pub fn is_symmetric(&self) -> bool {
         let h = self.params.hidden;
         (0..h).all(|j| (j + 1..h).all(|i| self.p.get(i, j) == self.p.get(j, i)))
@@ -442,8 +466,16 @@ impl Elm {
     /// The inverse correlation matrix `P` (full, symmetric), for inspection and tests.
     pub fn correlation_inverse(&self) -> Vec<Vec<f64>> {
         let h = self.params.hidden;
+        let y = |i: usize, k: usize| self.pending[i + k * h];
+        let deferred = |i: usize, j: usize| -> f64 {
+            (0..self.pending.len() / h).map(|k| y(i, k) * y(j, k)).sum()
+        };
         (0..h)
-            .map(|i| (0..h).map(|j| self.p_scale * self.p.get(i, j)).collect())
+            .map(|i| {
+                (0..h)
+                    .map(|j| self.p_scale * (self.p.get(i, j) - deferred(i, j)))
+                    .collect()
+            })
             .collect()
     }
 
@@ -524,7 +556,9 @@ impl InverseModel for Elm {
 
     fn is_finite(&self) -> bool {
         let h = self.params.hidden;
-        all_finite(&self.w_out) && (0..h).all(|k| self.p.get(k, k).is_finite())
+        all_finite(&self.w_out)
+            && all_finite(&self.pending)
+            && (0..h).all(|k| self.p.get(k, k).is_finite())
     }
 
     fn check(&self) -> Result<()> {
@@ -542,6 +576,12 @@ impl InverseModel for Elm {
                     "ELM {what}: {got} values, expected {expected}"
                 )));
             }
+        }
+        if !self.pending.len().is_multiple_of(h) || self.pending.len() >= h * DEFERRED_RANK {
+            return Err(Error::IncompatibleState(format!(
+                "ELM deferred downdate: {} values, expected H = {h} times fewer than {DEFERRED_RANK}",
+                self.pending.len()
+            )));
         }
         if m == 0 || n == 0 || !(self.p_scale.is_finite() && self.p_scale > 0.0) {
             return Err(Error::IncompatibleState(

@@ -2,10 +2,8 @@
 //! per sample or for all samples of an episode at once. `P` is stored as `c · P̂`; see the
 //! [module docs](super).
 
-use super::kernels::{
-    Rows, dot, gram_upper, rows_times, symmetric_rank_update, symmetric_times, times,
-};
-use super::{Elm, RlsRule, Scratch};
+use super::kernels::{Rows, dot, gram, rows_times, symmetric_rank_update, symmetric_times, times};
+use super::{DEFERRED_RANK, Elm, RlsRule, Scratch};
 use crate::core::Samples;
 
 impl Elm {
@@ -13,6 +11,7 @@ impl Elm {
     pub(super) fn learn_sequential(&mut self, samples: &Samples) {
         let (h, n) = (self.params.hidden, self.output_dim);
         let lambda = self.forgetting_now();
+        self.apply_pending();
         // Taken out of its box (which keeps its allocation) so that `self` stays borrowable.
         let mut scratch = std::mem::take(&mut *self.scratch);
         let Scratch {
@@ -74,7 +73,8 @@ impl Elm {
     /// the R × R coefficients `T` and the products `G = Uᵀ H` (`v_jᵀ h_k = Σ_i T_ij G_ik`),
     /// O(R³), and `H`-long vectors are touched only by `U`, `G`, `Z = U T D` and the read-out
     /// step `W += U (T diag(ω β) E)`. `P` is read by one product and written by one symmetric
-    /// rank-R downdate (of one triangle, mirrored). Nothing is allocated once the work buffers
+    /// rank-R downdate (of one triangle, mirrored), which an episode of fewer than
+    /// [`DEFERRED_RANK`] samples leaves to the next. Nothing is allocated once the work buffers
     /// have their sizes. (The same recursion on the H-long vectors `v_k` themselves, R(R−1)/2
     /// dot products and as many vector updates, took about 3.6 µs of a 10-joint episode.)
     pub(super) fn learn_batch(&mut self, samples: &Samples) {
@@ -95,6 +95,8 @@ impl Elm {
             t,
             m,
             z,
+            yh,
+            v,
             leverage,
             ..
         } = &mut scratch;
@@ -117,6 +119,15 @@ impl Elm {
             self.hidden_into(samples.input(s), col);
         }
         symmetric_times(u, &self.p, hm, r, c);
+        let pending = self.pending.len() / h;
+        if pending > 0 {
+            // The previous episode's downdate, not yet in `p`: U −= c Y (Yᵀ H).
+            yh.resize(pending * r, 0.0);
+            v.resize(h * r, 0.0);
+            gram(&self.pending, hm, h, pending, r, false, yh);
+            times(v, &self.pending, yh, h, pending, r);
+            u.iter_mut().zip(v.iter()).for_each(|(a, b)| *a -= c * b);
+        }
         // Residuals of the model before this episode, E = Y − Hᵀ W_0 (R × N, row-major);
         // row k becomes r_k, the residual sample k meets in the sequential rule.
         rows_times(e, Rows::by_rows(hm, &self.w_out, h, nout), false);
@@ -127,7 +138,7 @@ impl Elm {
         }
         // Only G's upper triangle (i ≤ k) is used; G is symmetric up to rounding anyway
         // (G = c Hᵀ P̂ H).
-        gram_upper(u, hm, h, r, g);
+        gram(u, hm, h, r, r, true, g);
 
         t.fill(0.0);
         let mut inv_lam = 1.0; // λ^{-k}
@@ -179,16 +190,36 @@ impl Elm {
             lam_k *= lambda;
         }
         times(z, u, t, h, r, r);
-        symmetric_rank_update(&mut self.p, z, r, -1.0 / c);
+        if pending == 0 && r >= DEFERRED_RANK {
+            symmetric_rank_update(&mut self.p, z, r, -1.0 / c);
+        } else {
+            // P̂ − Z Zᵀ / c = P̂ − Y Yᵀ with Y = Z / √c, so that deferred columns of earlier
+            // episodes (whose c differed) join with the same factor.
+            let f = c.sqrt().recip();
+            self.pending.extend(z.iter().map(|v| v * f));
+            if pending + r >= DEFERRED_RANK {
+                self.apply_pending();
+            }
+        }
         self.p_scale = c * inv_lam;
         scratch.lambda = lambda;
         *self.scratch = scratch;
         self.renormalise();
     }
 
+    /// Applies the deferred downdate `P̂ ← P̂ − Y Yᵀ`, if any.
+    pub(super) fn apply_pending(&mut self) {
+        let h = self.params.hidden;
+        if !self.pending.is_empty() {
+            symmetric_rank_update(&mut self.p, &self.pending, self.pending.len() / h, -1.0);
+            self.pending.clear();
+        }
+    }
+
     /// Folds an extreme scale factor back into `P̂` (needed only after ~10^8 samples with λ < 1).
     fn renormalise(&mut self) {
         if !(1e-100..=1e100).contains(&self.p_scale) {
+            self.apply_pending();
             let c = self.p_scale;
             self.p.as_mut_slice().iter_mut().for_each(|v| *v *= c);
             self.p_scale = 1.0;
@@ -353,6 +384,64 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// Episodes of fewer than [`DEFERRED_RANK`] samples leave their downdate pending: after an
+    /// odd number of them a pending one is there, `P` (with it) is the sequential rule's to
+    /// rounding, a model saved and read back with it pending goes on with the same bits as
+    /// one never saved, and the model's check refuses a pending downdate of the wrong size.
+    #[test]
+    fn deferred_downdate_is_saved_and_equals_the_sequential_rule() {
+        use super::super::DEFERRED_RANK;
+        let params = ElmParams {
+            forgetting: 0.9999,
+            ..ElmParams::default()
+        };
+        let h = params.hidden;
+        let mut batch = elm(ElmParams {
+            update: RlsUpdate::Batch,
+            ..params.clone()
+        });
+        let mut seq = elm(ElmParams {
+            update: RlsUpdate::Sequential,
+            ..params
+        });
+        let batches = data(8, 14, 10);
+        const { assert!(10 < DEFERRED_RANK && 20 >= DEFERRED_RANK) };
+        for b in &batches[..7] {
+            batch.learn(b);
+            seq.learn(b);
+        }
+        assert_eq!(
+            batch.pending.len(),
+            h * 10,
+            "the 7th episode's downdate is pending"
+        );
+        let dp = rel_diff(&batch.correlation_inverse(), &seq.correlation_inverse());
+        assert!(dp < 1e-10, "P differs by {dp:e}");
+        assert!(batch.is_symmetric());
+
+        let json = serde_json::to_string(&batch).unwrap();
+        let mut resumed: super::super::Elm = serde_json::from_str(&json).unwrap();
+        resumed.check().unwrap();
+        for b in &batches[7..] {
+            batch.learn(b);
+            resumed.learn(b);
+        }
+        let bits = |m: &super::super::Elm| {
+            let w = m.read_out().into_iter().flatten();
+            let p = m.correlation_inverse().into_iter().flatten();
+            w.chain(p).map(f64::to_bits).collect::<Vec<_>>()
+        };
+        assert!(
+            bits(&batch) == bits(&resumed),
+            "the resumed model went another way"
+        );
+
+        let mut bad = resumed.clone();
+        bad.pending = vec![0.0; h * 10 + 1];
+        let err = bad.check().unwrap_err().to_string();
+        assert!(err.contains("deferred downdate"), "{err}");
     }
 
     /// Forgetting pauses once `P`'s scale reaches [`super::super::P_GROWTH_CAP`] / ε: samples
