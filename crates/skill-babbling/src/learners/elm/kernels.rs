@@ -755,19 +755,20 @@ pub(super) fn times(z: &mut [f64], a: &[f64], x: &[f64], m: usize, k: usize, n: 
     strided_times(z, a, m, x, m, k, n, 1.0);
 }
 
-/// `P ← P + α Z Zᵀ` for the symmetric H × H matrix `P` and the H × R matrix `Z` (column-major):
+/// `P ← P − Z Zᵀ` for the symmetric H × H matrix `P` and the H × R matrix `Z` (column-major):
 /// the lower triangle is computed, the upper one is its mirror, so `P` stays exactly
 /// symmetric whatever the rounding.
 ///
-/// Every lower entry is `P_ij + α · (Σ_k Z_ik Z_jk)` with the sum a chain of fused
-/// multiply-adds in ascending `k`, the same bits as faer's full product. With AVX-512 one pass
+/// Every lower entry is `P_ij − (Σ_k Z_ik Z_jk)` with the sum a chain of fused multiply-adds
+/// in ascending `k`, the same bits as faer's full product with α = −1. (A general α cost a
+/// multiplication per entry on the multiply-adds' ports: about 4 % of the kernel at R = 20.) With AVX-512 one pass
 /// computes 8 × 8 tiles of the lower triangle and stores each tile and its transpose, so that
 /// only half the products are formed and the mirror costs no pass of its own; elsewhere faer's
 /// lower-triangular product is followed by a copy into the upper triangle. Measured at
 /// H = 250, R = 10 (medians, AVX-512): this kernel 19.5 µs; faer's lower-triangular product
 /// 15.1 µs plus the scalar mirror 16.0 µs; faer's full product (both triangles, symmetric only
 /// as long as its kernels happen to sum (i, j) and (j, i) alike) 21.0 µs.
-pub(super) fn symmetric_rank_update(p: &mut LineMatrix, z: &[f64], r: usize, alpha: f64) {
+pub(super) fn symmetric_downdate(p: &mut LineMatrix, z: &[f64], r: usize) {
     let h = p.dim();
     assert!(z.len() == h * r);
     #[cfg(target_arch = "x86_64")]
@@ -775,13 +776,13 @@ pub(super) fn symmetric_rank_update(p: &mut LineMatrix, z: &[f64], r: usize, alp
         // SAFETY: the CPU supports AVX-512F (checked just above) and the slices have the
         // lengths the kernel reads and writes (asserted above; `P` holds H columns of `ld`).
         let ld = p.ld();
-        return unsafe { avx512::symmetric_rank_update(p.as_mut_slice(), ld, z, h, r, alpha) };
+        return unsafe { avx512::symmetric_downdate(p.as_mut_slice(), ld, z, h, r) };
     }
-    symmetric_rank_update_faer(p, z, r, alpha)
+    symmetric_downdate_faer(p, z, r)
 }
 
-/// [`symmetric_rank_update`] without AVX-512: faer's lower-triangular product, then the mirror.
-fn symmetric_rank_update_faer(p: &mut LineMatrix, z: &[f64], r: usize, alpha: f64) {
+/// [`symmetric_downdate`] without AVX-512: faer's lower-triangular product, then the mirror.
+fn symmetric_downdate_faer(p: &mut LineMatrix, z: &[f64], r: usize) {
     let (h, ld) = (p.dim(), p.ld());
     let zm = MatRef::from_column_major_slice(z, h, r);
     triangular::matmul(
@@ -792,7 +793,7 @@ fn symmetric_rank_update_faer(p: &mut LineMatrix, z: &[f64], r: usize, alpha: f6
         BlockStructure::Rectangular,
         zm.transpose(),
         BlockStructure::Rectangular,
-        alpha,
+        -1.0,
         Par::Seq,
     );
     mirror_lower(p);
@@ -1215,7 +1216,7 @@ mod avx512 {
         super::finish_block(&xs, &ys, body, &lanes, sums);
     }
 
-    /// See [`super::symmetric_rank_update`].
+    /// See [`super::symmetric_downdate`].
     ///
     /// Tiles of 16 rows by 8 columns (8 where no more are left), each of the 16 accumulators
     /// a chain of R dependent fused multiply-adds (the order that gives faer's bits); two
@@ -1227,13 +1228,12 @@ mod avx512 {
     ///
     /// The CPU must support AVX-512F; `ld ≥ h`, `p.len() ≥ ld · (h − 1) + h`, `z.len() == h · r`.
     #[target_feature(enable = "avx512f")]
-    pub(super) unsafe fn symmetric_rank_update(
+    pub(super) unsafe fn symmetric_downdate(
         p: &mut [f64],
         ld: usize,
         z: &[f64],
         h: usize,
         r: usize,
-        alpha: f64,
     ) {
         let (pp, zp) = (p.as_mut_ptr(), z.as_ptr());
         // SAFETY (whole body): loads of `z` are masked to rows < h (or read row
@@ -1241,7 +1241,6 @@ mod avx512 {
         // columns < h. Disabled lanes touch no memory; their addresses use `wrapping_add`.
         #[allow(unused_unsafe)]
         unsafe {
-            let va = _mm512_set1_pd(alpha);
             let mut j0 = 0;
             while j0 < h {
                 // Columns past the matrix repeat its last one: their sums are computed but
@@ -1251,10 +1250,10 @@ mod avx512 {
                 while i0 < h {
                     if h - i0 <= 8 {
                         // The last 8 or fewer rows: one tile (half the column blocks end so).
-                        rank_tiles::<false>(pp, ld, zp, h, r, i0, j0, &jc, va);
+                        rank_tiles::<false>(pp, ld, zp, h, r, i0, j0, &jc);
                         break;
                     }
-                    rank_tiles::<true>(pp, ld, zp, h, r, i0, j0, &jc, va);
+                    rank_tiles::<true>(pp, ld, zp, h, r, i0, j0, &jc);
                     i0 += 16;
                 }
                 j0 += 8;
@@ -1268,7 +1267,7 @@ mod avx512 {
     ///
     /// # Safety
     ///
-    /// As [`symmetric_rank_update`], with `j0 ≤ i0 < h` (and `h − i0 > 8` with `TWO`).
+    /// As [`symmetric_downdate`], with `j0 ≤ i0 < h` (and `h − i0 > 8` with `TWO`).
     #[allow(clippy::too_many_arguments)]
     #[inline]
     #[target_feature(enable = "avx512f")]
@@ -1281,9 +1280,8 @@ mod avx512 {
         i0: usize,
         j0: usize,
         jc: &[usize; 8],
-        va: __m512d,
     ) {
-        // SAFETY (whole body): as in `symmetric_rank_update`.
+        // SAFETY (whole body): as in `symmetric_downdate`.
         #[allow(unused_unsafe)]
         unsafe {
             let wj = (h - j0).min(8);
@@ -1309,9 +1307,9 @@ mod avx512 {
                     }
                 }
             }
-            store_tile(pp, ld, i0, j0, wi0, wj, m0, mj, va, &acc0);
+            store_tile(pp, ld, i0, j0, wi0, wj, m0, mj, &acc0);
             if TWO {
-                store_tile(pp, ld, i0 + 8, j0, wi1, wj, m1, mj, va, &acc1);
+                store_tile(pp, ld, i0 + 8, j0, wi1, wj, m1, mj, &acc1);
             }
         }
     }
@@ -1336,19 +1334,18 @@ mod avx512 {
         wj: usize,
         mi: __mmask8,
         mj: __mmask8,
-        va: __m512d,
         acc: &[__m512d; 8],
     ) {
         // SAFETY (whole body): every load and store is masked to rows and columns < h (by the
         // caller's bounds); addresses use `wrapping_add`.
         #[allow(unused_unsafe)]
         unsafe {
-            // t[c]: rows i0.. of column j0 + c, updated (as faer: P + α · sum).
+            // t[c]: rows i0.. of column j0 + c, updated (as faer: P + (−1) · sum).
             let mut t = [_mm512_setzero_pd(); 8];
             for c in 0..wj {
                 let at = pp.wrapping_add(i0 + (j0 + c) * ld);
                 let old = _mm512_maskz_loadu_pd(mi, at);
-                t[c] = _mm512_add_pd(old, _mm512_mul_pd(va, acc[c]));
+                t[c] = _mm512_sub_pd(old, acc[c]);
                 _mm512_mask_storeu_pd(at, mi, t[c]);
             }
             // Transpose: s[q] holds row i0 + q of the tile, i.e. (by symmetry) rows j0.. of
@@ -1486,17 +1483,17 @@ mod tests {
                 for j in 0..h {
                     for i in 0..h {
                         let s = (0..r).fold(0.0, |s, k| z[i + k * h].mul_add(z[j + k * h], s));
-                        want_p[i + j * h] = p[i + j * h] + alpha * s;
+                        want_p[i + j * h] = p[i + j * h] - s;
                     }
                 }
                 let mut qm = pm.clone();
-                symmetric_rank_update(&mut qm, &z, r, alpha);
+                symmetric_downdate(&mut qm, &z, r);
                 let q = Vec::from(qm);
                 for j in 0..h {
                     for i in j..h {
                         assert!(
                             close(q[i + j * h], want_p[i + j * h]),
-                            "P + α Z Zᵀ at ({i}, {j}), h = {h}, r = {r}"
+                            "P − Z Zᵀ at ({i}, {j}), h = {h}, r = {r}"
                         );
                         assert_eq!(q[i + j * h].to_bits(), q[j + i * h].to_bits());
                     }
@@ -1520,10 +1517,10 @@ mod tests {
                         Accum::Add,
                         zm,
                         zm.transpose(),
-                        alpha,
+                        -1.0,
                         Par::Seq,
                     );
-                    assert!(same(&q, &faer_p), "faer's P + α Z Zᵀ");
+                    assert!(same(&q, &faer_p), "faer's P − Z Zᵀ");
                 }
             }
         }
@@ -1532,7 +1529,7 @@ mod tests {
     /// The rank update's path for CPUs without AVX-512 (faer and a mirror), run on any CPU:
     /// the lower triangle to rounding, the upper its exact mirror.
     #[test]
-    fn rank_update_without_avx512_is_symmetric_and_close() {
+    fn downdate_without_avx512_is_symmetric_and_close() {
         for (h, r) in [(1, 1), (9, 3), (37, 10)] {
             let mut p = vec![0.0; h * h];
             for j in 0..h {
@@ -1546,12 +1543,12 @@ mod tests {
                 .map(|i| ((i * 7) % 11) as f64 / 11.0 - 0.5)
                 .collect();
             let mut qm = LineMatrix::try_from(p.clone()).unwrap();
-            symmetric_rank_update_faer(&mut qm, &z, r, -0.37);
+            symmetric_downdate_faer(&mut qm, &z, r);
             let q = Vec::from(qm);
             for j in 0..h {
                 for i in 0..h {
                     let s: f64 = (0..r).map(|k| z[i + k * h] * z[j + k * h]).sum();
-                    let want = p[i + j * h] - 0.37 * s;
+                    let want = p[i + j * h] - s;
                     assert!((q[i + j * h] - want).abs() <= 1e-14 * (1.0 + want.abs()));
                     assert_eq!(q[i + j * h].to_bits(), q[j + i * h].to_bits());
                 }

@@ -249,12 +249,8 @@ struct Scratch {
     t: Vec<f64>,
     /// R × N, row-major: `T diag(ω β) E`, the read-out step's coefficients of `U`.
     m: Vec<f64>,
-    /// H × R, column-major: `Z = U T diag(√(λ^k β_k))`.
-    z: Vec<f64>,
-    /// R' × R, column-major: `Yᵀ H` for a pending downdate `Y` (H × R').
+    /// R' × R, column-major: `−c Yᵀ H` for a pending downdate `Y` (H × R').
     yh: Vec<f64>,
-    /// H × R, column-major: `Y (Yᵀ H)`.
-    v: Vec<f64>,
     /// H: one sample's hidden activations (sequential rule).
     hv: Vec<f64>,
     /// H: `P̂ h` (sequential rule).

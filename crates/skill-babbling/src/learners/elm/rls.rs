@@ -2,7 +2,7 @@
 //! per sample or for all samples of an episode at once. `P` is stored as `c · P̂`; see the
 //! [module docs](super).
 
-use super::kernels::{Rows, dot, gram, rows_times, symmetric_rank_update, symmetric_times, times};
+use super::kernels::{Rows, dot, gram, rows_times, symmetric_downdate, symmetric_times, times};
 use super::{DEFERRED_RANK, Elm, RlsRule, Scratch};
 use crate::core::Samples;
 
@@ -71,7 +71,7 @@ impl Elm {
     /// With `v_k = P_k h_k`, `P_k = λ^{-k} P_0 − Σ_{j<k} λ^{-(k-j)} β_j v_j v_jᵀ`, so every `v_k`
     /// is a combination `Σ_i T_ik u_i` of the columns of `U = P_0 H`: the recursion runs on
     /// the R × R coefficients `T` and the products `G = Uᵀ H` (`v_jᵀ h_k = Σ_i T_ij G_ik`),
-    /// O(R³), and `H`-long vectors are touched only by `U`, `G`, `Z = U T D` and the read-out
+    /// O(R³), and `H`-long vectors are touched only by `U`, `G`, `Y = U T D` and the read-out
     /// step `W += U (T diag(ω β) E)`. `P` is read by one product and written by one symmetric
     /// rank-R downdate (of one triangle, mirrored), which an episode of fewer than
     /// [`DEFERRED_RANK`] samples leaves to the next. Nothing is allocated once the work buffers
@@ -94,9 +94,7 @@ impl Elm {
             g,
             t,
             m,
-            z,
             yh,
-            v,
             leverage,
             ..
         } = &mut scratch;
@@ -104,7 +102,6 @@ impl Elm {
         // Every buffer is overwritten before it is read, so stale values do not matter.
         hm.resize(h * r, 0.0);
         u.resize(h * r, 0.0);
-        z.resize(h * r, 0.0);
         e.resize(r * nout, 0.0);
         m.resize(r * nout, 0.0);
         g.resize(r * r, 0.0);
@@ -121,12 +118,12 @@ impl Elm {
         symmetric_times(u, &self.p, hm, r, c);
         let pending = self.pending.len() / h;
         if pending > 0 {
-            // The previous episode's downdate, not yet in `p`: U −= c Y (Yᵀ H).
+            // The previous episode's downdate, not yet in `p`: U −= c Y (Yᵀ H), as
+            // Uᵀ += (−c Yᵀ H)ᵀ Yᵀ on the rows of Uᵀ (U's columns).
             yh.resize(pending * r, 0.0);
-            v.resize(h * r, 0.0);
             gram(&self.pending, hm, h, pending, r, false, yh);
-            times(v, &self.pending, yh, h, pending, r);
-            u.iter_mut().zip(v.iter()).for_each(|(a, b)| *a -= c * b);
+            yh.iter_mut().for_each(|v| *v *= -c);
+            rows_times(u, Rows::by_rows(yh, &self.pending, pending, h), true);
         }
         // Residuals of the model before this episode, E = Y − Hᵀ W_0 (R × N, row-major);
         // row k becomes r_k, the residual sample k meets in the sequential rule.
@@ -182,24 +179,19 @@ impl Elm {
         }
         rows_times(m, Rows::by_columns(g, r, e, r, nout), false);
         rows_times(&mut self.w_out, Rows::by_columns(u, h, m, r, nout), true);
-        // P_R = λ^{-R} (P_0 − Z Zᵀ), Z = V diag(√(λ^k β_k)) = U T diag(√(λ^k β_k)).
+        // P_R = c λ^{-R} (P̂_0 − Y Yᵀ) with Y = V diag(√(λ^k β_k / c)) = U T diag(√(λ^k β_k / c))
+        // (dividing by c here lets the columns of episodes with other c join one downdate),
+        // written after the columns still pending.
         let mut lam_k = 1.0;
         for k in 0..r {
-            let f = (beta[k] * lam_k).sqrt();
+            let f = (beta[k] * lam_k / c).sqrt();
             t[k * r..(k + 1) * r].iter_mut().for_each(|v| *v *= f);
             lam_k *= lambda;
         }
-        times(z, u, t, h, r, r);
-        if pending == 0 && r >= DEFERRED_RANK {
-            symmetric_rank_update(&mut self.p, z, r, -1.0 / c);
-        } else {
-            // P̂ − Z Zᵀ / c = P̂ − Y Yᵀ with Y = Z / √c, so that deferred columns of earlier
-            // episodes (whose c differed) join with the same factor.
-            let f = c.sqrt().recip();
-            self.pending.extend(z.iter().map(|v| v * f));
-            if pending + r >= DEFERRED_RANK {
-                self.apply_pending();
-            }
+        self.pending.resize((pending + r) * h, 0.0);
+        times(&mut self.pending[pending * h..], u, t, h, r, r);
+        if pending + r >= DEFERRED_RANK {
+            self.apply_pending();
         }
         self.p_scale = c * inv_lam;
         scratch.lambda = lambda;
@@ -211,7 +203,7 @@ impl Elm {
     pub(super) fn apply_pending(&mut self) {
         let h = self.params.hidden;
         if !self.pending.is_empty() {
-            symmetric_rank_update(&mut self.p, &self.pending, self.pending.len() / h, -1.0);
+            symmetric_downdate(&mut self.p, &self.pending, self.pending.len() / h);
             self.pending.clear();
         }
     }
