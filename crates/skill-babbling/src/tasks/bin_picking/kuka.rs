@@ -12,6 +12,7 @@
 //! All arithmetic is on small fixed arrays: 4×4 transforms and a 3×3 solve need no matrix crate.
 
 use super::geometry::{cross, norm, sub};
+use super::trig::{LANES, sin_cos};
 use crate::core::ActionBounds;
 use crate::error::{Error, Result, check};
 
@@ -420,9 +421,10 @@ impl Lwr4 {
 
     /// Frames 0 (base) to 7 in world coordinates: `T_i = T_{i−1} · Rz(θᵢ) Tz(dᵢ) Tx(aᵢ) Rx(αᵢ)`.
     fn chain_of(&self, q: &[f64; DOF]) -> [Frame; DOF + 1] {
+        let (s, c) = joint_sin_cos(q);
         let mut chain = [self.base_frame(); DOF + 1];
         for i in 0..DOF {
-            chain[i + 1] = compose(&chain[i], &link(i, q[i]));
+            chain[i + 1] = compose(&chain[i], &link(i, s[i], c[i]));
         }
         chain
     }
@@ -442,14 +444,15 @@ impl Lwr4 {
     /// The same operations in the same order as [`Lwr4::frames`], so the same bits; it keeps only
     /// the running frame instead of the whole chain. With the twists' sines and cosines
     /// precomputed (`TWIST`), 130 postures take 16.0 µs instead of 22.1 µs through
-    /// [`Lwr4::frames`] (bench `kinematics`, one thread); what remains is mostly the seven
-    /// sine-cosine pairs of the joint angles.
+    /// [`Lwr4::frames`] (bench `kinematics`, one thread); the seven sine-cosine pairs of the
+    /// joint angles then took most of the rest, and are now one vector (see `trig`).
     pub fn frames_unchecked(&self, q: &[f64; DOF]) -> [[f64; 3]; FRAME_COUNT] {
+        let (s, c) = joint_sin_cos(q);
         let mut points = [[0.0; 3]; FRAME_COUNT];
         let mut frame = self.base_frame();
         points[0] = origin(&frame);
         for i in 0..DOF {
-            frame = compose(&frame, &link(i, q[i]));
+            frame = compose(&frame, &link(i, s[i], c[i]));
             points[i + 1] = origin(&frame);
         }
         points[FRAME_COUNT - 1] = tool_point_of(&frame);
@@ -474,12 +477,22 @@ const TWIST: [(f64, f64); DOF] = {
     ]
 };
 
-/// The DH link transform `Rz(θ) Tz(d) Tx(a) Rx(α)` of joint `i` (0-based) at angle `theta`.
+/// `(sin qᵢ, cos qᵢ)` of the joint angles, as two arrays (lane 7 unused).
 #[inline(always)]
-fn link(i: usize, theta: f64) -> Frame {
+fn joint_sin_cos(q: &[f64; DOF]) -> ([f64; LANES], [f64; LANES]) {
+    let mut x = [0.0; LANES];
+    x[..DOF].copy_from_slice(q);
+    let (mut s, mut c) = ([0.0; LANES], [0.0; LANES]);
+    sin_cos(&x, &mut s, &mut c);
+    (s, c)
+}
+
+/// The DH link transform `Rz(θ) Tz(d) Tx(a) Rx(α)` of joint `i` (0-based) at the angle θ whose
+/// sine and cosine are `st` and `ct`.
+#[inline(always)]
+fn link(i: usize, st: f64, ct: f64) -> Frame {
     let (d, a, _) = DH[i];
     let (sa, ca) = TWIST[i];
-    let (st, ct) = theta.sin_cos();
     [
         [ct, -st * ca, st * sa, a * ct],
         [st, ct * ca, -ct * sa, a * st],
