@@ -28,7 +28,9 @@ const CALLS: usize = 20;
 /// `U = P Hᵀ` 2H²R; residuals `E = Y − H W` 2HRN; the R × R recursion that turns `U` into the
 /// vectors `v_k` (R(R−1)/2 dots and axpys of length H, R dots for `hᵀ v`, the residual
 /// corrections 2N per pair); `W += V diag(ωβ) E` 2HRN; the scaling of `V` HR; and the
-/// downdate of one triangle of `P`, `Z Zᵀ` with `H(H+1)/2` entries of R products each.
+/// downdate of one triangle of `P`, `Z Zᵀ` with `H(H+1)/2` entries of R products each (done
+/// for two episodes at once at R = 10). The correction that this deferral costs, `Y (Yᵀ H)`
+/// in every other update (4HR² flops), is this implementation's extra work and not counted.
 fn update_flops(n: usize) -> f64 {
     let (h, r, n) = (H as f64, R as f64, n as f64);
     let pairs = r * (r - 1.0) / 2.0;

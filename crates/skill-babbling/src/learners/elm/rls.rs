@@ -246,6 +246,17 @@ mod tests {
             .collect()
     }
 
+    /// Two models with `params`, one with the batch update and one with the sequential one.
+    fn batch_and_sequential(params: ElmParams) -> (super::super::Elm, super::super::Elm) {
+        let with = |update| {
+            elm(ElmParams {
+                update,
+                ..params.clone()
+            })
+        };
+        (with(RlsUpdate::Batch), with(RlsUpdate::Sequential))
+    }
+
     /// Relative difference of two matrices in the Frobenius norm, `‖a − b‖ / ‖b‖`.
     fn rel_diff(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
         let diff: f64 = a
@@ -349,18 +360,10 @@ mod tests {
     fn batch_equals_sequential_for_both_rules() {
         for rule in [RlsRule::Weighted, RlsRule::PaperLiteral] {
             for forgetting in [1.0 - 1e-6, 0.9999] {
-                let params = ElmParams {
+                let (mut batch, mut seq) = batch_and_sequential(ElmParams {
                     rule,
                     forgetting,
                     ..ElmParams::default()
-                };
-                let mut batch = elm(ElmParams {
-                    update: RlsUpdate::Batch,
-                    ..params.clone()
-                });
-                let mut seq = elm(ElmParams {
-                    update: RlsUpdate::Sequential,
-                    ..params
                 });
                 for b in data(5, 20, 10) {
                     batch.learn(&b);
@@ -385,19 +388,11 @@ mod tests {
     #[test]
     fn deferred_downdate_is_saved_and_equals_the_sequential_rule() {
         use super::super::DEFERRED_RANK;
-        let params = ElmParams {
+        let (mut batch, mut seq) = batch_and_sequential(ElmParams {
             forgetting: 0.9999,
             ..ElmParams::default()
-        };
-        let h = params.hidden;
-        let mut batch = elm(ElmParams {
-            update: RlsUpdate::Batch,
-            ..params.clone()
         });
-        let mut seq = elm(ElmParams {
-            update: RlsUpdate::Sequential,
-            ..params
-        });
+        let h = batch.params.hidden;
         let batches = data(8, 14, 10);
         const { assert!(10 < DEFERRED_RANK && 20 >= DEFERRED_RANK) };
         for b in &batches[..7] {

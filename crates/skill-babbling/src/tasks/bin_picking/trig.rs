@@ -125,6 +125,8 @@ pub(super) fn sin_cos(x: &[f64; LANES], s: &mut [f64; LANES], c: &mut [f64; LANE
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::core::BabbleRng;
+    use rand::{RngExt, SeedableRng};
 
     /// Distance in units in the last place (of the larger magnitude).
     fn ulps(a: f64, b: f64) -> f64 {
@@ -137,14 +139,10 @@ mod tests {
     /// non-finite angles go to the C library.
     #[test]
     fn sin_cos_is_within_one_ulp_of_the_c_library() {
-        let mut seed = 7u64;
-        let mut next = move || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
-        let mut angles: Vec<f64> = (0..1_000_000).map(|_| 8.0 * next() - 4.0).collect();
+        let mut rng = BabbleRng::seed_from_u64(7);
+        let mut angles: Vec<f64> = (0..1_000_000)
+            .map(|_| rng.random_range(-4.0..4.0))
+            .collect();
         for k in -6..=6 {
             let m = k as f64 * std::f64::consts::FRAC_PI_2;
             angles.extend([m, m.next_up(), m.next_down(), m + 1e-9, m - 1e-12]);
