@@ -13,6 +13,7 @@ use crate::evaluation::TestSet;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
+use std::sync::{Arc, Mutex, PoisonError};
 
 /// The test targets of docs/design.md §3 for `arm`: the points of a square grid that lie more than `margin`
 /// inside the reachable set, with the spacing chosen so that exactly `count` points remain.
@@ -60,7 +61,48 @@ pub struct ArmWorkspace {
 /// The test sets and the workspace sample of `arm`, from one raster. The raster of a long arm
 /// takes a while (about a minute for 1000 joints), so it stops early with
 /// [`Error::Cancelled`] once `cancel` asks.
+///
+/// The result depends on the arm alone, so the process keeps the latest [`CACHED_ARMS`] arms'
+/// workspaces and hands out copies: a study runs many trials of the same arms (the scaling
+/// study 20 of each of 5 arms), and rastering took 0.11 s for 10 joints to 0.40 s for 50,
+/// about a third of the scaling study's run time. Trials that start together wait for the one
+/// that rasters their arm.
 pub fn paper_workspace(arm: &PlanarArm, cancel: &Cancel) -> Result<ArmWorkspace> {
+    let slot = {
+        let mut cache = WORKSPACES.lock().unwrap_or_else(PoisonError::into_inner);
+        match cache.iter().find(|(a, _)| a == arm) {
+            Some((_, slot)) => Arc::clone(slot),
+            None => {
+                if cache.len() == CACHED_ARMS {
+                    cache.remove(0);
+                }
+                let slot = Arc::new(Mutex::new(None));
+                cache.push((arm.clone(), Arc::clone(&slot)));
+                slot
+            }
+        }
+    };
+    // A panic while rastering leaves the slot empty, so a poisoned lock is still usable.
+    let mut cached = slot.lock().unwrap_or_else(PoisonError::into_inner);
+    if let Some(ws) = &*cached {
+        return Ok(ws.clone());
+    }
+    let ws = rasterise_workspace(arm, cancel)?;
+    *cached = Some(ws.clone());
+    Ok(ws)
+}
+
+/// How many arms' workspaces [`paper_workspace`] keeps (about 1.2 MB each for the paper arms).
+pub const CACHED_ARMS: usize = 16;
+
+/// One slot per arm, filled by the first caller; see [`paper_workspace`].
+type WorkspaceSlot = Arc<Mutex<Option<ArmWorkspace>>>;
+
+/// The arms whose workspaces [`paper_workspace`] has rastered, oldest first.
+static WORKSPACES: Mutex<Vec<(PlanarArm, WorkspaceSlot)>> = Mutex::new(Vec::new());
+
+/// [`paper_workspace`] without the cache.
+fn rasterise_workspace(arm: &PlanarArm, cancel: &Cancel) -> Result<ArmWorkspace> {
     let raster = ReachRaster::new(arm, cancel)?;
     let test_sets = vec![
         raster.grid_targets(0.05, 76)?,
@@ -881,6 +923,29 @@ mod tests {
         let other = reaching_targets(&arm, 0.05, 40).unwrap();
         assert_eq!(other.targets.len(), 40);
         assert!(other.spacing > again.spacing);
+    }
+
+    /// The cached workspace is the one rastered afresh, also for calls from several threads at
+    /// once, and an arm with other limits gets its own.
+    #[test]
+    fn cached_workspaces_equal_fresh_ones() {
+        let arm = PlanarArm::paper(3).unwrap();
+        let fresh = rasterise_workspace(&arm, &Cancel::never()).unwrap();
+        let copies: Vec<ArmWorkspace> = std::thread::scope(|s| {
+            let calls: Vec<_> = (0..3)
+                .map(|_| s.spawn(|| paper_workspace(&arm, &Cancel::never()).unwrap()))
+                .collect();
+            calls.into_iter().map(|c| c.join().unwrap()).collect()
+        });
+        for ws in copies {
+            assert_eq!(ws.test_sets, fresh.test_sets);
+            assert_eq!(ws.points, fresh.points);
+        }
+        let mut narrow = arm.clone();
+        narrow.bounds =
+            crate::core::ActionBounds::new(vec![-0.2, 0.0, 0.0], vec![0.2, 1.0, 1.0]).unwrap();
+        let other = paper_workspace(&narrow, &Cancel::never()).unwrap();
+        assert!(other.points.len() < fresh.points.len());
     }
 
     #[test]
