@@ -1314,7 +1314,7 @@ mod avx512 {
         }
     }
 
-    /// Stores `P + α · acc` into the 8 × 8 tile at rows `i0..i0 + wi`, columns `j0..j0 + wj`
+    /// Stores `P − acc` into the 8 × 8 tile at rows `i0..i0 + wi`, columns `j0..j0 + wj`
     /// of the lower triangle, and its transpose into the mirrored tile of the upper one.
     ///
     /// # Safety

@@ -575,7 +575,8 @@ impl InverseModel for Elm {
         }
         if !self.pending.len().is_multiple_of(h) || self.pending.len() >= h * DEFERRED_RANK {
             return Err(Error::IncompatibleState(format!(
-                "ELM deferred downdate: {} values, expected H = {h} times fewer than {DEFERRED_RANK}",
+                "ELM deferred downdate: {} values, expected whole columns of H = {h} values, \
+                 fewer than {DEFERRED_RANK} of them",
                 self.pending.len()
             )));
         }
