@@ -4,43 +4,19 @@ mod output;
 mod plot;
 mod progress;
 mod report;
+mod task_flags;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use progress::Progress;
 use skill_babbling::core::Valid;
-use skill_babbling::experiments::config::{Config, ExperimentKind};
+use skill_babbling::experiments::config::Config;
 use skill_babbling::experiments::skill::Skill;
-use skill_babbling::experiments::tasks::bin_task;
 use skill_babbling::experiments::{RunMonitor, RunOptions, TrialsOptions, run, scaling, trials};
 use skill_babbling::learners::LearnerKind;
-use skill_babbling::tasks::bin_picking::mjcf;
 use std::path::PathBuf;
 use std::sync::Arc;
-
-/// An experiment, as named on the command line.
-#[derive(Clone, Copy, clap::ValueEnum)]
-enum Experiment {
-    /// Sect. 4.2: an N-joint planar arm reaching 2-D end-effector positions.
-    PlanarArm,
-    /// Sect. 4.1: a 2-joint arm controlling only the end-effector height.
-    ArmHeight,
-    /// Sect. 5.2: DMP handwriting motions through parameterized via points.
-    ViaPoints,
-    /// Sect. 5.3: a 7-joint KUKA LWR picking from a bin without collisions.
-    BinPicking,
-}
-
-impl From<Experiment> for ExperimentKind {
-    fn from(e: Experiment) -> Self {
-        match e {
-            Experiment::PlanarArm => ExperimentKind::PlanarArm,
-            Experiment::ArmHeight => ExperimentKind::ArmHeight,
-            Experiment::ViaPoints => ExperimentKind::ViaPoints,
-            Experiment::BinPicking => ExperimentKind::BinPicking,
-        }
-    }
-}
+use task_flags::{TaskFlags, task_name};
 
 /// A learner, as named on the command line.
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -77,14 +53,12 @@ struct Cli {
 /// The settings of an experiment: its preset, a TOML file and flags, in that order.
 #[derive(Args)]
 struct Settings {
-    /// The experiment.
-    experiment: Experiment,
+    /// The experiment: a registered task.
+    #[arg(value_parser = task_name())]
+    experiment: String,
     /// TOML file overriding the preset's settings (see `skill-babbling preset`).
     #[arg(long)]
     config: Option<PathBuf>,
-    /// Number of joints (planar-arm).
-    #[arg(long, allow_negative_numbers = true)]
-    dof: Option<usize>,
     /// Episode budget.
     #[arg(long, allow_negative_numbers = true)]
     episodes: Option<u64>,
@@ -95,21 +69,9 @@ struct Settings {
     /// comma-separated list, e.g. elm,llm,hybrid).
     #[arg(long, value_delimiter = ',')]
     learner: Vec<Learner>,
-    /// Built-in demonstration of via-points: arc, s or m.
-    #[arg(long)]
-    shape: Option<String>,
-    /// Folder of the LASA data set's MAT files (via-points; see scripts/fetch-lasa.sh).
-    #[arg(long)]
-    lasa_dir: Option<PathBuf>,
-    /// LASA shape, e.g. Angle, Sshape or WShape (via-points).
-    #[arg(long)]
-    lasa_shape: Option<String>,
-    /// Which demonstration of the LASA shape (0-6).
-    #[arg(long, allow_negative_numbers = true)]
-    demo: Option<usize>,
-    /// Mirror the demonstration (y → −y), e.g. to turn LASA's WShape into the paper's M.
-    #[arg(long)]
-    mirror: bool,
+    /// The task's own settings (each task's shortcuts; `--set KEY=VALUE` for any).
+    #[command(flatten)]
+    task: TaskFlags,
 }
 
 /// Where results go and whether to continue.
@@ -154,6 +116,9 @@ enum Command {
     /// The scaling study of Sect. 4.3 (Fig. 7): trials of the planar arm for several numbers of
     /// joints and learners, with the episodes to 5 cm median error and to 80 % coverage.
     Scaling {
+        /// The task whose `dof` setting is scaled.
+        #[arg(long, value_parser = task_name(), default_value = skill_babbling::tasks::SCALED_TASK)]
+        task: String,
         /// Numbers of joints.
         #[arg(long, value_delimiter = ',', default_value = "10,20,30,40,50")]
         dof: Vec<usize>,
@@ -232,25 +197,22 @@ enum Command {
     },
     /// Print an experiment's preset settings as TOML (a starting point for --config).
     Preset {
-        /// The experiment.
-        experiment: Experiment,
+        /// The experiment: a registered task.
+        #[arg(value_parser = task_name())]
+        experiment: String,
     },
+    /// List the registered tasks.
+    Tasks,
     /// Write a MuJoCo model (MJCF) of an experiment's scene, generated from the library's own
     /// model: the robot, the cell and exactly the contact pairs the library checks.
     ExportMjcf {
-        /// The scene.
-        scene: Scene,
+        /// The task whose scene (bin-picking: the KUKA LWR 4 in its cell).
+        #[arg(value_parser = task_name())]
+        scene: String,
         /// File to write [default: standard output].
         #[arg(long)]
         out: Option<PathBuf>,
     },
-}
-
-/// A scene with a MuJoCo model; only bin picking has 3-D geometry.
-#[derive(Clone, Copy, clap::ValueEnum)]
-enum Scene {
-    /// Sect. 5.3: the KUKA LWR 4 in the bin-picking cell.
-    BinPicking,
 }
 
 /// Exit code of a run stopped by Ctrl-C (128 + SIGINT), as shells report it.
@@ -306,16 +268,14 @@ enum Outcome {
 }
 
 impl Settings {
-    fn kind(&self) -> ExperimentKind {
-        self.experiment.into()
+    fn kind(&self) -> &str {
+        &self.experiment
     }
 
     /// The resolved settings of a new run: the preset, the file, then the flags.
     fn resolve(&self) -> Result<Valid<Config>> {
         let mut c = Config::load(self.kind(), self.config.as_deref())?;
-        if self.dof.is_some() {
-            c.dof = self.dof;
-        }
+        self.task.apply(&mut c)?;
         if let Some(e) = self.episodes {
             c.episodes = e;
         }
@@ -324,32 +284,6 @@ impl Settings {
         }
         if let Some(&l) = self.learner.first() {
             c.learner = l.into();
-        }
-        let via_flags = self.shape.is_some()
-            || self.lasa_dir.is_some()
-            || self.lasa_shape.is_some()
-            || self.demo.is_some()
-            || self.mirror;
-        if via_flags {
-            let Some(via) = c.via.as_mut() else {
-                bail!(
-                    "--shape, --lasa-dir, --lasa-shape, --demo and --mirror apply to via-points only"
-                );
-            };
-            if let Some(s) = &self.shape {
-                via.shape = s.clone();
-                via.lasa_shape = None;
-            }
-            if let Some(d) = &self.lasa_dir {
-                via.lasa_dir = Some(d.clone());
-            }
-            if let Some(s) = &self.lasa_shape {
-                via.lasa_shape = Some(s.clone());
-            }
-            if let Some(d) = self.demo {
-                via.demo = d;
-            }
-            via.mirror |= self.mirror;
         }
         Ok(c.resolve()?)
     }
@@ -364,9 +298,11 @@ impl Settings {
             let Some(dir) = &output.out else {
                 bail!("--resume needs --out DIR, the folder of the run to continue");
             };
-            if self.config.is_some() || self.dof.is_some() || self.seed.is_some() {
+            if self.config.is_some() || !self.task.is_empty() || self.seed.is_some() {
                 bail!(
-                    "--resume continues with the run's own settings: drop --config, --dof and --seed"
+                    "--resume continues with the run's own settings: drop --config, --seed and \
+                     the task's flags ({})",
+                    self.task.given().join(", ")
                 );
             }
             Ok((trials::resume_settings(dir, self.episodes)?, dir.clone()))
@@ -416,7 +352,7 @@ fn real_main() -> Result<Outcome> {
                 bail!(
                     "invalid option --learner: `run` takes one learner; compare several with \
                      `skill-babbling trials {} --learner elm,llm,hybrid`",
-                    settings.kind().name()
+                    settings.kind()
                 );
             }
             let (config, out) =
@@ -433,7 +369,7 @@ fn real_main() -> Result<Outcome> {
             output::print_summary(&summary, &out);
             Ok(ended(
                 &progress,
-                &format!("run {} --out {}", settings.kind().name(), out.display()),
+                &format!("run {} --out {}", settings.kind(), out.display()),
             ))
         }
         Command::Trials {
@@ -453,7 +389,7 @@ fn real_main() -> Result<Outcome> {
             let total = trials as u64 * config.episodes * learners.len().max(1) as u64;
             let progress = Arc::new(Progress::for_trials(
                 total,
-                format!("{trials} trials of {}", settings.kind().name()),
+                format!("{trials} trials of {}", settings.kind()),
             )?);
             let opts = trials_options(trials, j, &out, &output, &progress);
             let results = trials::run_trials_by_learner(&config, &learners, &opts)?;
@@ -465,12 +401,13 @@ fn real_main() -> Result<Outcome> {
                 &progress,
                 &format!(
                     "trials {} --trials {trials} --out {}",
-                    settings.kind().name(),
+                    settings.kind(),
                     out.display()
                 ),
             ))
         }
         Command::Scaling {
+            task,
             dof,
             learner,
             trials,
@@ -480,7 +417,7 @@ fn real_main() -> Result<Outcome> {
             seed,
             output,
         } => {
-            let mut base = Config::load(ExperimentKind::PlanarArm, config.as_deref())?;
+            let mut base = Config::load(&task, config.as_deref())?;
             base.episodes = episodes;
             if let Some(s) = seed {
                 base.seed = s;
@@ -536,9 +473,9 @@ fn real_main() -> Result<Outcome> {
             if let Some(q) = posture {
                 let answer = skill.posture(&output::parse_values("--posture", &q)?)?;
                 if json {
-                    println!("{}", serde_json::to_string_pretty(&answer)?);
+                    println!("{}", serde_json::to_string_pretty(&answer.value)?);
                 } else {
-                    output::print_posture(&answer);
+                    print!("{}", answer.text);
                 }
                 return Ok(Outcome::Done);
             }
@@ -561,16 +498,21 @@ fn real_main() -> Result<Outcome> {
             Ok(Outcome::Done)
         }
         Command::Preset { experiment } => {
-            print!(
-                "{}",
-                Config::preset(experiment.into()).resolve()?.to_toml()?
-            );
+            print!("{}", Config::preset(&experiment)?.resolve()?.to_toml()?);
+            Ok(Outcome::Done)
+        }
+        Command::Tasks => {
+            for task in skill_babbling::tasks::registry().all() {
+                println!("{:<14} {}", task.name(), task.about());
+            }
             Ok(Outcome::Done)
         }
         Command::ExportMjcf { scene, out } => {
-            let xml = match scene {
-                Scene::BinPicking => mjcf::mjcf(&bin_task()?),
+            let config = Config::preset(&scene)?.resolve()?;
+            let Some(xml) = config.task()?.scene_mjcf(&config.task) else {
+                bail!("the {scene} task has no 3-D scene to export");
             };
+            let xml = xml?;
             match out {
                 Some(path) => {
                     std::fs::write(&path, xml)

@@ -3,7 +3,7 @@
 use anyhow::Result;
 use skill_babbling::evaluation::{Evaluation, MetricKey};
 use skill_babbling::experiments::scaling::{Scaling, Threshold};
-use skill_babbling::experiments::skill::{Answer, PostureAnswer};
+use skill_babbling::experiments::skill::Answer;
 use skill_babbling::experiments::{Aggregate, Summary};
 use std::path::Path;
 
@@ -182,7 +182,13 @@ fn fmt(v: &[f64]) -> String {
 pub fn print_answer(a: &Answer) {
     println!("target     ({})", fmt(&a.target));
     println!("action     ({})", fmt(&a.action));
-    println!("reached    ({})  error {:.4}", fmt(&a.reached), a.error);
+    match (&a.reached, a.error) {
+        (Some(reached), Some(error)) => {
+            println!("reached    ({})  error {error:.4}", fmt(reached));
+        }
+        // A skill babbled on the user's own plant: nothing here can execute it.
+        _ => println!("reached    unknown: the skill's plant is not a registered task"),
+    }
     println!(
         "workspace  {} (nearest prototype {:.4} away, γ = {})",
         if a.inside_workspace {
@@ -193,26 +199,7 @@ pub fn print_answer(a: &Answer) {
         a.nearest_prototype,
         a.gamma
     );
-    if !a.feasible {
+    if a.feasible == Some(false) {
         println!("motion     COLLIDES or leaves the joint ranges");
     }
-}
-
-/// Prints a posture check.
-pub fn print_posture(a: &PostureAnswer) {
-    println!("posture    ({})", fmt(&a.posture));
-    println!(
-        "tool point ({}){}",
-        fmt(&a.tool_point),
-        if a.in_bin { "  inside the bin" } else { "" }
-    );
-    println!(
-        "clearance  {:.4} m: {}",
-        a.clearance,
-        if a.collision_free {
-            "collision-free"
-        } else {
-            "COLLIDES with the cell"
-        }
-    );
 }

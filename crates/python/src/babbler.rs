@@ -10,8 +10,8 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyTuple};
 use serde::{Deserialize, Serialize};
 use skill_babbling::core::{
-    ActionBounds, BabblerState, BabblingParams, Check, EpisodeReport, GaussianNoise, Plant,
-    Proposal, Prototypes, Rows, WorkspaceModel, predict_clipped,
+    ActionBounds, BabblerState, BabblingParams, Check, Demonstration, EpisodeReport, GaussianNoise,
+    Plant, Proposal, Prototypes, Rows, WorkspaceModel, predict_clipped,
 };
 use skill_babbling::experiments::{Config, Experiment, Skill};
 use skill_babbling::learners::{AnyLearner, AnyModel, Babbler, ElmParams, HybridParams, LlmParams};
@@ -59,7 +59,7 @@ pub enum Origin {
 
 const PY_FORMAT: &str = "skill-babbling/python-skill";
 
-/// A skill saved from a babbler built from Python.
+/// A skill saved from a babbler built from Python by earlier versions (read, never written).
 #[derive(Serialize, Deserialize)]
 struct CustomSkill {
     format: String,
@@ -169,7 +169,10 @@ fn build_custom(
         builder = builder.bounds(ActionBounds::new(lo.clone(), hi.clone()).map_err(lib_err)?);
     }
     builder
-        .start(s.initial_action.clone(), s.initial_outcome.clone())
+        .start(Demonstration::new(
+            s.initial_action.clone(),
+            s.initial_outcome.clone(),
+        ))
         .map_err(lib_err)
 }
 
@@ -180,21 +183,19 @@ pub(crate) fn write_skill(
     babbler: &Babbler,
     file: &Path,
 ) -> skill_babbling::Result<()> {
-    let model = babbler.model().clone();
-    let workspace = babbler.workspace().clone();
     match origin {
-        Origin::Experiment(c) => Skill::new(c, model, workspace).save(file),
+        Origin::Experiment(c) => Skill::of_babbler(babbler, Some(c)).save(file),
         Origin::Custom(s) => {
-            let skill = CustomSkill {
-                format: PY_FORMAT.into(),
-                version: 1,
-                settings: s.clone(),
-                model,
-                workspace,
-            };
-            let text = serde_json::to_vec_pretty(&skill)
-                .map_err(|e| skill_babbling::Error::file(file, "skill file", e))?;
-            skill_babbling::experiments::files::write_atomic(file, &text)
+            // The library's one skill format, with the Python constructor's settings kept
+            // beside the babbler's, so that `skill-babbling query` reads it too.
+            let mut skill = Skill::of_babbler(babbler, None);
+            if let Some(b) = skill.babbler.as_mut() {
+                b.binding = Some(
+                    serde_json::to_value(s)
+                        .map_err(|e| skill_babbling::Error::file(file, "skill file", e))?,
+                );
+            }
+            skill.save(file)
         }
     }
 }
@@ -271,7 +272,7 @@ impl PyBabbler {
         match f(&mut self.inner) {
             Ok(v) => Ok(v),
             Err(e) => {
-                self.inner.cancel();
+                self.inner.withdraw();
                 Err(to_py(e, Some(&self.failure)))
             }
         }
@@ -334,7 +335,7 @@ impl PyBabbler {
                 match py.detach(|| inner.step(&**p)) {
                     Ok(r) => Ok(r),
                     Err(e) => {
-                        self.inner.cancel();
+                        self.inner.withdraw();
                         Err(to_py(e, Some(&self.failure)))
                     }
                 }
@@ -451,8 +452,13 @@ impl PyBabbler {
 
     /// Withdraws the pending proposal: the babbler is exactly as before that ``ask``.
     /// Returns whether there was one.
+    fn withdraw(&mut self) -> bool {
+        self.inner.withdraw()
+    }
+
+    /// The former name of :meth:`withdraw`, kept for scripts written against it.
     fn cancel(&mut self) -> bool {
-        self.inner.cancel()
+        self.inner.withdraw()
     }
 
     /// Learns from what the pending proposal's actions produced (Algorithm 1, lines 8-16).
@@ -651,9 +657,9 @@ impl PyBabbler {
 
     /// The name of the paper's experiment this babbler belongs to, or None.
     #[getter]
-    fn experiment(&self) -> Option<&'static str> {
+    fn experiment(&self) -> Option<String> {
         match &self.origin {
-            Origin::Experiment(c) => Some(c.experiment.name()),
+            Origin::Experiment(c) => Some(c.experiment.clone()),
             Origin::Custom(_) => None,
         }
     }
@@ -890,8 +896,10 @@ impl PySkill {
 
     /// The experiment's name, or None for a skill babbled on a Python plant.
     #[getter]
-    fn experiment(&self) -> Option<&'static str> {
-        self.skill.as_ref().map(|s| s.settings.experiment.name())
+    fn experiment(&self) -> Option<String> {
+        self.skill
+            .as_ref()
+            .and_then(|s| s.task_name().map(String::from))
     }
 
     /// Asks an experiment's skill for ``target`` (M,): a dict with the action, what it
@@ -904,7 +912,8 @@ impl PySkill {
     ) -> PyResult<Bound<'py, PyAny>> {
         let Some(skill) = &self.skill else {
             return Err(PyValueError::new_err(
-                "query() needs a skill of a paper experiment (it executes the experiment's plant)",
+                "query() needs a skill saved by this version (an older Python skill file holds \
+                 no babbler settings): use predict()",
             ));
         };
         let t = vector(target, "target", Some(self.workspace.dim()))?;
@@ -945,12 +954,10 @@ pub fn load(path: PathBuf) -> PyResult<PySkill> {
         });
     }
     let skill = Skill::load(Path::new(&file)).map_err(lib_err)?;
-    let plant =
-        skill_babbling::experiments::experiment::plant_of(&skill.settings).map_err(lib_err)?;
     Ok(PySkill {
         model: skill.model.clone(),
         workspace: skill.workspace.clone(),
-        bounds: plant.action_bounds().cloned(),
+        bounds: skill.bounds().map_err(lib_err)?,
         skill: Some(skill),
     })
 }

@@ -9,8 +9,8 @@ use pyo3::IntoPyObjectExt;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use skill_babbling::core::{Plant, Rows};
-use skill_babbling::experiments::tasks::bin_task;
 use skill_babbling::tasks::bin_picking::BinPicking;
+use skill_babbling::tasks::bin_picking::bin_task;
 use skill_babbling::tasks::bin_picking::kuka::{DOF, FRAME_COUNT, JOINT_LIMITS, within_limits};
 use skill_babbling::tasks::bin_picking::mjcf;
 

@@ -10,7 +10,7 @@ use pyo3::types::PyDict;
 use skill_babbling::core::{EpisodeReport, Plant, Rows};
 use skill_babbling::dmp::{Dmp, DmpParams};
 use skill_babbling::evaluation::Evaluation;
-use skill_babbling::experiments::{Config, Experiment, ExperimentKind, RunMonitor, RunOptions};
+use skill_babbling::experiments::{Config, Experiment, RunMonitor, RunOptions};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -18,15 +18,24 @@ use std::sync::atomic::{AtomicBool, Ordering};
 /// The paper's settings for `name` with `settings` (a dict, as the CLI's settings.toml)
 /// merged over them.
 pub fn config_of(name: &str, settings: Option<&Bound<'_, PyAny>>) -> PyResult<Config> {
-    let kind: ExperimentKind = name.parse().map_err(lib_err)?;
     let Some(s) = settings else {
-        return Ok(Config::preset(kind));
+        return Config::preset(name).map_err(lib_err);
     };
     let value = from_python(s, "settings")?;
     let table: toml::Table = serde_json::from_value(value)
         .map_err(|e| PyValueError::new_err(format!("`settings`: {e}")))?;
     let text = toml::to_string(&table).map_err(|e| PyValueError::new_err(e.to_string()))?;
-    Config::from_toml(kind, &text).map_err(lib_err)
+    Config::from_toml(name, &text).map_err(lib_err)
+}
+
+/// The registered tasks: a list of ``(name, about)`` pairs, in registration order.
+#[pyfunction]
+pub fn tasks() -> Vec<(&'static str, &'static str)> {
+    skill_babbling::tasks::registry()
+        .all()
+        .iter()
+        .map(|t| (t.name(), t.about()))
+        .collect()
 }
 
 /// One of the paper's experiments with its settings: its plant, test sets, babblers and
@@ -38,9 +47,9 @@ pub struct PyExperiment {
 
 #[pymethods]
 impl PyExperiment {
-    /// ``Experiment(name, settings=None)``: ``name`` one of ``"planar-arm"``,
-    /// ``"arm-height"``, ``"via-points"``, ``"bin-picking"``; ``settings`` a dict of the CLI's
-    /// settings (e.g. ``{"dof": 20, "gamma": 0.05}``) over the paper's.
+    /// ``Experiment(name, settings=None)``: ``name`` a registered task (``sb.tasks()`` lists
+    /// them: ``"planar-arm"``, ``"bin-picking"``, …); ``settings`` a dict of the CLI's settings
+    /// (e.g. ``{"dof": 20, "gamma": 0.05}``) over the task's preset.
     #[new]
     #[pyo3(signature = (name, settings=None))]
     fn new(py: Python<'_>, name: &str, settings: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
@@ -51,8 +60,8 @@ impl PyExperiment {
 
     /// The experiment's name.
     #[getter]
-    fn name(&self) -> &'static str {
-        self.exp.config().experiment.name()
+    fn name(&self) -> String {
+        self.exp.config().experiment.clone()
     }
 
     /// The resolved settings as a dict (as the CLI's settings.toml).

@@ -28,6 +28,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<bin_picking::PyBinPicking>()?;
     m.add_function(wrap_pyfunction!(babbler::load, m)?)?;
     m.add_function(wrap_pyfunction!(experiment::run_experiment, m)?)?;
+    m.add_function(wrap_pyfunction!(experiment::tasks, m)?)?;
     m.add_class::<study::PyFolderLock>()?;
     for f in [
         wrap_pyfunction!(folder::run_folder, m)?,

@@ -5,10 +5,10 @@ use crate::convert::{lib_err, to_python};
 use crate::experiment::{Interrupt, config_of};
 use pyo3::exceptions::{PyKeyboardInterrupt, PyValueError};
 use pyo3::prelude::*;
+use skill_babbling::experiments::Config;
 use skill_babbling::experiments::files::{FolderLock, MARKER, claim, write_atomic};
 use skill_babbling::experiments::scaling::ScalingPlan;
 use skill_babbling::experiments::trials::{PlannedRun, TrialsPlan};
-use skill_babbling::experiments::{Config, ExperimentKind};
 use skill_babbling::learners::LearnerKind;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -34,10 +34,7 @@ fn settings_of(
         (Some(_), Some(_)) => Err(PyValueError::new_err(
             "give `settings` or `config`, not both",
         )),
-        (None, Some(path)) => {
-            let kind: ExperimentKind = name.parse().map_err(lib_err)?;
-            Config::load(kind, Some(&path)).map_err(lib_err)
-        }
+        (None, Some(path)) => Config::load(name, Some(&path)).map_err(lib_err),
         (settings, None) => config_of(name, settings),
     }
 }

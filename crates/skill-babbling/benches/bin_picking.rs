@@ -89,7 +89,9 @@ fn fixture() -> &'static Fixture {
 /// path-length and feasibility criteria, the paper's noise, parallel rollouts off.
 fn babbler(task: &BinPicking, seed: u64) -> SkillBabbler<Elm, Prototypes> {
     let elm = ElmParams {
-        input_scaling: Some(task.input_scaling()),
+        input_scaling: Some(skill_babbling::learners::InputScaling::of_box(
+            &task.target_box(),
+        )),
         ..ElmParams::default()
     };
     SkillBabbler::builder(
@@ -242,7 +244,9 @@ fn elm_and_batches() -> (Elm, Vec<Samples>) {
     let f = fixture();
     let task = &f.task;
     let params = ElmParams {
-        input_scaling: Some(task.input_scaling()),
+        input_scaling: Some(skill_babbling::learners::InputScaling::of_box(
+            &task.target_box(),
+        )),
         ..ElmParams::default()
     };
     let y_ini = task.initial_action();
@@ -251,7 +255,10 @@ fn elm_and_batches() -> (Elm, Vec<Samples>) {
     let elm = params
         .check()
         .unwrap()
-        .init(&x_ini, &y_ini, &mut rng)
+        .init(
+            &skill_babbling::core::Demonstration::new(y_ini.clone(), x_ini.clone()),
+            &mut rng,
+        )
         .unwrap();
     let batches = (0..ACTIONS)
         .map(|b| {

@@ -189,7 +189,10 @@ fn elm_and_batches() -> (Elm, Vec<Samples>) {
     let elm = elm_params()
         .check()
         .unwrap()
-        .init(&x_ini, &y_ini, &mut rng)
+        .init(
+            &skill_babbling::core::Demonstration::new(y_ini.clone(), x_ini.clone()),
+            &mut rng,
+        )
         .unwrap();
     let batches = (0..ACTIONS)
         .map(|b| {

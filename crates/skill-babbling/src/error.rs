@@ -158,7 +158,7 @@ impl Error {
 }
 
 /// Checks shared by every params struct: each returns the value or an [`Error::InvalidSetting`].
-pub(crate) mod check {
+pub mod check {
     use super::{Error, Result};
 
     /// `value` must be finite and strictly positive.

@@ -13,7 +13,8 @@
 //!
 //! ```
 //! use skill_babbling::core::{
-//!     BabblingParams, Check, GaussianNoise, Prototypes, Rows, SkillBabbler, WorkspaceModel,
+//!     BabblingParams, Demonstration, GaussianNoise, Prototypes, Rows, SkillBabbler,
+//!     WorkspaceModel,
 //! };
 //! use skill_babbling::learners::ElmParams;
 //!
@@ -26,13 +27,13 @@
 //! let gamma = 0.1;
 //! let y_ini = vec![0.5, 1.0]; // the demonstration
 //! let mut babbler = SkillBabbler::builder(
-//!     BabblingParams::new(10, 0.75 * gamma).check()?, // R = 10, σ_tsk = 0.75 γ
-//!     ElmParams::default().check()?,
+//!     BabblingParams::new(10, 0.75 * gamma), // R = 10, σ_tsk = 0.75 γ (checked at start)
+//!     ElmParams::default(),
 //!     Prototypes::new(2, gamma)?,
 //!     GaussianNoise::isotropic(0.1)?, // σ_act in radians
 //! )
 //! .seed(1)
-//! .start(y_ini.clone(), hand(&y_ini).to_vec())?;
+//! .start(Demonstration::new(y_ini.clone(), hand(&y_ini).to_vec()))?;
 //!
 //! for _ in 0..200 {
 //!     let proposal = babbler.ask(); // proposal.actions: R × N

@@ -492,8 +492,8 @@ fn a_failed_episode_can_be_withdrawn_exactly() {
             Err(e) => {
                 assert!(e.to_string().contains("the criterion raised"), "{e}");
                 assert!(b.pending().is_some(), "the proposal stays pending");
-                assert!(b.cancel());
-                assert!(!b.cancel(), "nothing left to withdraw");
+                assert!(b.withdraw());
+                assert!(!b.withdraw(), "nothing left to withdraw");
             }
         }
     }
@@ -535,8 +535,7 @@ impl skill_babbling::core::Learner for BreaksLearner {
     type Model = Breaks;
     fn init(
         &self,
-        _x: &[f64],
-        _y: &[f64],
+        _demo: &skill_babbling::core::Demonstration,
         _rng: &mut skill_babbling::core::BabbleRng,
     ) -> skill_babbling::Result<Breaks> {
         Ok(Breaks {

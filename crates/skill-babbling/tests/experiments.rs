@@ -2,7 +2,7 @@
 //! make them.
 
 use skill_babbling::core::{Frequency, Observers, StopRule};
-use skill_babbling::experiments::config::{Config, ExperimentKind};
+use skill_babbling::experiments::config::Config;
 use skill_babbling::experiments::{Experiment, RunOptions, Skill, run};
 
 /// The planar arm with seed 1 and the paper's settings (its ELM) ends with the final evaluation that the
@@ -22,7 +22,7 @@ fn planar_arm_seed1_matches_the_reference_run() {
     let reference: serde_json::Value = serde_json::from_str(&text).unwrap();
     let out = std::env::temp_dir().join(format!("sb-reference-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let mut config = Config::preset(ExperimentKind::PlanarArm);
+    let mut config = Config::preset("planar-arm").unwrap();
     config.learner = skill_babbling::learners::LearnerKind::Elm;
     let config = config.resolve().unwrap();
     let summary = run(
@@ -63,14 +63,17 @@ fn planar_arm_seed1_matches_the_reference_run() {
     // The saved skill answers with the model that was learned.
     let skill = Skill::load(&out).unwrap();
     let answer = skill.query(&[0.5, 0.3]).unwrap();
-    assert!(answer.inside_workspace && answer.error < 0.05, "{answer:?}");
+    assert!(
+        answer.inside_workspace && answer.error.is_some_and(|e| e < 0.05),
+        "{answer:?}"
+    );
     let _ = std::fs::remove_dir_all(&out);
 }
 
 /// An experiment value gives the same babbler, evaluation and numbers as a run folder.
 #[test]
 fn experiment_value_babbles_like_a_run() {
-    let mut config = Config::preset(ExperimentKind::ArmHeight);
+    let mut config = Config::preset("arm-height").unwrap();
     config.episodes = 5;
     let config = config.resolve().unwrap();
     let exp = Experiment::new(config.clone()).unwrap();
@@ -117,9 +120,9 @@ fn small_with(
     episodes: u64,
     learner: skill_babbling::learners::LearnerKind,
 ) -> skill_babbling::core::Valid<Config> {
-    let mut c = Config::preset(ExperimentKind::PlanarArm);
+    let mut c = Config::preset("planar-arm").unwrap();
     c.learner = learner;
-    c.dof = Some(3);
+    c.set_task_setting("dof", toml::Value::Integer(3)).unwrap();
     c.episodes = episodes;
     c.checkpoint_every = 50;
     c.resolve().unwrap()

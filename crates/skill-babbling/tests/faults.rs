@@ -5,7 +5,7 @@
 //! `cargo test --test faults -- --nocapture` runs every case (about 1,100, 15 s) and prints the
 //! table of cases by kind; `FAULT_CASES=N` runs the first N.
 
-use skill_babbling::experiments::config::{Config, ExperimentKind};
+use skill_babbling::experiments::config::Config;
 use skill_babbling::experiments::{RunOptions, run};
 use std::collections::BTreeMap;
 
@@ -77,9 +77,9 @@ fn generated_bad_settings_are_rejected_by_name_or_run_finite() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(usize::MAX);
-    let mut cases: Vec<(ExperimentKind, String, &str, String)> = Vec::new();
-    for kind in ExperimentKind::ALL {
-        let preset = Config::preset(kind).resolve().unwrap();
+    let mut cases: Vec<(&str, String, &str, String)> = Vec::new();
+    for kind in skill_babbling::tasks::registry().names() {
+        let preset = Config::preset(kind).unwrap().resolve().unwrap();
         let table = toml::Table::try_from(&*preset).unwrap();
         let mut keys = Vec::new();
         numeric_keys(&table, "", &mut keys);
@@ -107,7 +107,7 @@ fn generated_bad_settings_are_rejected_by_name_or_run_finite() {
     for (i, (kind, key, what, text)) in cases.iter().enumerate().take(limit) {
         let row = table.entry(what).or_default();
         let result =
-            std::panic::catch_unwind(|| Config::from_toml(*kind, text).and_then(|c| c.resolve()));
+            std::panic::catch_unwind(|| Config::from_toml(kind, text).and_then(|c| c.resolve()));
         let resolved = match result {
             Err(_) => panic!("`{text}` for {kind:?} panicked"),
             Ok(r) => r,

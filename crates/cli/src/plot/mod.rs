@@ -13,16 +13,18 @@ use plotters::coord::ranged1d::ValueFormatter;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use skill_babbling::core::{InverseModel, Plant, WorkspaceModel};
-use skill_babbling::experiments::config::{Config, ExperimentKind, HeightStart};
-use skill_babbling::experiments::experiment::{bin_task, via_task};
+use skill_babbling::experiments::config::Config;
+use skill_babbling::experiments::experiment::plant_of;
 use skill_babbling::experiments::files::read_json;
 use skill_babbling::experiments::run::Snapshot;
 use skill_babbling::experiments::scaling::{DofResult, LearnerScaling, Scaling, Threshold};
 use skill_babbling::experiments::skill::Skill;
-use skill_babbling::experiments::trials::{self, Aggregate, experiment_in};
+use skill_babbling::experiments::trials::{self, Aggregate};
+use skill_babbling::tasks::bin_picking::BinPicking;
 use skill_babbling::tasks::planar_arm::{ArmHeight, PlanarArm, paper_test_sets};
-use skill_babbling::tasks::via_points::ViaPointTask;
+use skill_babbling::tasks::via_points::{ViaPointTask, ViaPointsSettings};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// A data series of a band plot: median line with a 25-75 % band, as `(x, median, p25, p75)`.
 pub struct Band {
@@ -456,9 +458,24 @@ pub fn plot_all(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>> {
     Ok(written)
 }
 
-/// Whether `dir` holds a bin-picking run or trials (by its `settings.toml`).
+/// The settings saved in the run or trials folder `dir` and the plant they describe: the
+/// figures draw the plant that the run babbled on, whatever task registered it.
+fn run_plant(dir: &Path) -> Option<(Config, Arc<dyn Plant>)> {
+    let config = trials::resume_settings(dir, None).ok()?.into_inner();
+    let plant = plant_of(&config).ok()?;
+    Some((config, plant))
+}
+
+/// The plant of the run in `dir`, if it is a `T`.
+fn plant_in<T: Clone + 'static>(dir: &Path) -> Option<(Config, T)> {
+    let (config, plant) = run_plant(dir)?;
+    let plant = plant.as_any()?.downcast_ref::<T>()?.clone();
+    Some((config, plant))
+}
+
+/// Whether `dir` holds a run or trials of a bin-picking cell.
 fn is_bin_run(dir: &Path) -> bool {
-    experiment_in(dir).is_ok_and(|k| k == ExperimentKind::BinPicking)
+    plant_in::<BinPicking>(dir).is_some()
 }
 
 /// Figs. 12-14 for the bin-picking folders among `dirs`: the cell and demonstration, the
@@ -466,8 +483,10 @@ fn is_bin_run(dir: &Path) -> bool {
 /// `skill.json`), and, for a trials folder, the learning curves over its trials.
 pub fn bin_figures(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>> {
     let mut written = Vec::new();
-    for dir in dirs.iter().filter(|d| is_bin_run(d)) {
-        let task = bin_task()?;
+    for dir in dirs {
+        let Some((_, task)) = plant_in::<BinPicking>(dir) else {
+            continue;
+        };
         if written.is_empty() {
             written.extend(bin::fig12(&task, out)?);
         }
@@ -730,13 +749,20 @@ pub fn height_figure(dir: &Path, out: &Path) -> Result<Vec<PathBuf>> {
         .iter()
         .map(|f| read_json(f, "snapshot"))
         .collect::<skill_babbling::Result<Vec<Snapshot>>>()?;
-    let settings = std::fs::read_to_string(dir.join("settings.toml"))?;
-    let config = Config::from_toml(ExperimentKind::ArmHeight, &settings)?;
-    let start = match config.start {
-        Some(HeightStart::NearSingular) => "near-singular",
-        _ => "elbow-up",
+    let Some((config, task)) = plant_in::<ArmHeight>(dir) else {
+        bail!(
+            "{} holds snapshots, but not of the 2-joint height arm: only its runs have the \
+             figures of Figs. 3/4",
+            dir.display()
+        );
     };
-    let arm = ArmHeight::new().arm().clone();
+    // The figure's name says which start of Figs. 3/4 it is (the task's `start` setting).
+    let start = config
+        .task_setting("start")
+        .and_then(|v| v.as_str())
+        .unwrap_or("elbow-up")
+        .to_string();
+    let arm = task.arm().clone();
     let title = format!(
         "Height task, {start} start (seed {}, R = {})",
         config.seed, config.rollouts
@@ -749,11 +775,9 @@ pub fn height_figure(dir: &Path, out: &Path) -> Result<Vec<PathBuf>> {
 
 /// The via-point task and learned skill of a via-points run or set of trials in `dir`.
 fn via_run(dir: &Path) -> Result<Option<(Config, ViaPointTask, Option<Skill>)>> {
-    if !experiment_in(dir).is_ok_and(|k| k == ExperimentKind::ViaPoints) {
+    let Some((config, task)) = plant_in::<ViaPointTask>(dir) else {
         return Ok(None);
-    }
-    let config = trials::resume_settings(dir, None)?.into_inner();
-    let task = via_task(config.via.as_ref().expect("resolved via settings"))?;
+    };
     let skill_dir = if dir.join("skill.json").exists() {
         dir.to_path_buf()
     } else {
@@ -767,9 +791,18 @@ fn via_run(dir: &Path) -> Result<Option<(Config, ViaPointTask, Option<Skill>)>> 
     Ok(Some((config, task, skill)))
 }
 
+/// The `[via]` settings of a via-point run (the defaults where it has none).
+fn via_settings(c: &Config) -> skill_babbling::tasks::via_points::ViaSettings {
+    toml::Value::Table(c.task.clone())
+        .try_into::<ViaPointsSettings>()
+        .ok()
+        .and_then(|s| s.via)
+        .unwrap_or_default()
+}
+
 /// A label for a via-point run: its demonstration.
 fn via_label(c: &Config) -> String {
-    let v = c.via.as_ref().expect("resolved via settings");
+    let v = via_settings(c);
     match &v.lasa_shape {
         Some(s) => format!("LASA {s}{}", if v.mirror { " (mirrored)" } else { "" }),
         None => format!("{} (built-in)", v.shape),
@@ -946,7 +979,7 @@ pub fn via_figures(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>> {
             .iter()
             .flat_map(|t| t.chunks(2).map(<[f64]>::to_vec).collect::<Vec<_>>())
             .collect();
-        let region = config.via.as_ref().map_or(0.3, |v| v.region_radius);
+        let region = via_settings(&config).region_radius;
         demos.push(ViaPanel {
             title: label.clone(),
             demo: task.demo().to_vec(),
@@ -969,10 +1002,12 @@ pub fn via_figures(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>> {
             for target in picks {
                 let answer = skill.query(target)?;
                 let motion = task.motion(&answer.action)?;
+                // The via-point run's skill has its task, so the motion was executed.
+                let reached = answer.reached.unwrap_or_default();
                 m.push(ViaMotion {
                     motion,
                     asked: target.chunks(2).map(<[f64]>::to_vec).collect(),
-                    reached: answer.reached.chunks(2).map(<[f64]>::to_vec).collect(),
+                    reached: reached.chunks(2).map(<[f64]>::to_vec).collect(),
                 });
             }
             motions.push(ViaPanel {

@@ -1,4 +1,5 @@
-"""The paper's experiments with their settings.
+"""The registered tasks' experiments with their settings: the paper's four, ``lwr_reach`` and
+any task registered in Rust (``experiment(name)``; ``tasks()`` lists them).
 
 Each function returns an :class:`Experiment` with ``.plant`` (a callable actions (R, N) ->
 outcomes (R, M)), ``.test_sets`` (``TestSet`` objects with ``name`` and ``targets`` (K, M)),
@@ -8,9 +9,10 @@ Keyword ``settings`` are the keys of the CLI's settings.toml, over the paper's.
 
 from __future__ import annotations
 
-from typing import Any, Dict, Optional
+from typing import Any, Dict, List, Optional, Tuple
 
 from ._core import Experiment, Plant, TestSet
+from ._core import tasks as _tasks
 
 
 def planar_arm(dof: int = 10, **settings: Any) -> Experiment:
@@ -38,10 +40,39 @@ def via_points(shape: str = "m", lasa_dir: Optional[str] = None, **settings: Any
     return Experiment("via-points", {"via": via, **settings})
 
 
+def tasks() -> List[Tuple[str, str]]:
+    """The registered tasks as ``(name, about)`` pairs, in registration order."""
+    return list(_tasks())
+
+
+def experiment(name: str, **settings: Any) -> Experiment:
+    """The experiment of the registered task ``name`` with ``settings`` (the keys of the CLI's
+    settings.toml) over its preset."""
+    return Experiment(name, settings or None)
+
+
+def lwr_reach(**settings: Any) -> Experiment:
+    """Not in the paper: the 7-joint KUKA LWR 4 (shoulder at the origin) reaching 3-D flange
+    positions (m) on a grid in front of it. Actions: joint angles (rad), shape (7,), within the
+    joint ranges; outcomes: the flange's position (x, y, z) in m."""
+    return Experiment("lwr-reach", settings or None)
+
+
 def bin_picking(**settings: Any) -> Experiment:
     """Sect. 4.4: a KUKA LWR 4 reaching into a bin without collision. Actions: DMP weights
     and goal of 7 joints; outcomes: the tool point (m)."""
     return Experiment("bin-picking", settings or None)
 
 
-__all__ = ["Experiment", "Plant", "TestSet", "planar_arm", "arm_height", "via_points", "bin_picking"]
+__all__ = [
+    "Experiment",
+    "Plant",
+    "TestSet",
+    "tasks",
+    "experiment",
+    "planar_arm",
+    "arm_height",
+    "via_points",
+    "bin_picking",
+    "lwr_reach",
+]

@@ -8,9 +8,9 @@ use super::BabbleRng;
 use super::criteria::{Criterion, Efficiency, EpisodeView};
 use super::episode::{EpisodeReport, Proposal, StopReason, StopRule};
 use super::exploration::ExplorationNoise;
-use super::model::{InverseModel, Learner, Samples};
+use super::model::{Demonstration, InverseModel, Learner, Samples};
 use super::observer::{Control, Observers};
-use super::params::{Check, Valid};
+use super::params::{Check, IntoValid, Valid};
 use super::plant::{ActionBounds, Plant, Rollout};
 use super::rows::Rows;
 use super::workspace::{InverseAge, SeedSelection, WorkspaceModel};
@@ -114,7 +114,7 @@ pub struct SkillBabbler<G, W> {
     y_ini: Vec<f64>,
     samples: Samples,
     pending: Option<Proposal>,
-    /// The random stream as it stood before the pending ask, for [`SkillBabbler::cancel`].
+    /// The random stream as it stood before the pending ask, for [`SkillBabbler::withdraw`].
     pending_rng: Option<BabbleRng>,
 }
 
@@ -125,19 +125,20 @@ pub struct SkillBabblerBuilder<L, W> {
     selection: Box<dyn SeedSelection>,
     noise: Box<dyn ExplorationNoise>,
     criteria: Vec<Box<dyn Criterion>>,
-    params: Valid<BabblingParams>,
+    params: Result<Valid<BabblingParams>>,
     bounds: Option<ActionBounds>,
     outcome_bounds: Option<ActionBounds>,
     seed: u64,
 }
 
 impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
-    /// Starts assembling a babbler with checked loop settings, a learner that creates the
-    /// inverse model, the (empty) workspace model and the exploration noise in action space.
-    /// Finish with [`SkillBabblerBuilder::start_on`] (a plant executes the demonstration) or
+    /// Starts assembling a babbler with its loop settings (checked here or not yet: then
+    /// when it starts, the error naming the setting), a learner that creates the inverse
+    /// model, the (empty) workspace model and the exploration noise in action space. Finish
+    /// with [`SkillBabblerBuilder::start_on`] (a plant executes the demonstration) or
     /// [`SkillBabblerBuilder::start`] (its outcome is given).
     pub fn builder<L: Learner<Model = G>>(
-        params: Valid<BabblingParams>,
+        params: impl IntoValid<BabblingParams>,
         learner: L,
         workspace: W,
         noise: impl ExplorationNoise + 'static,
@@ -148,7 +149,7 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
             selection: Box::new(InverseAge),
             noise: Box::new(noise),
             criteria: Vec::new(),
-            params,
+            params: params.into_valid(),
             bounds: None,
             outcome_bounds: None,
             seed: 0,
@@ -196,8 +197,8 @@ impl<L: Learner, W: WorkspaceModel> SkillBabblerBuilder<L, W> {
         self
     }
 
-    /// Executes the demonstration `y_ini` (length N) on `plant`, clipped to its bounds, and
-    /// starts the babbler on it (Algorithm 1, lines 1-2).
+    /// Executes the demonstration's action `y_ini` (length N) on `plant`, clipped to its
+    /// bounds, and starts the babbler on it (Algorithm 1, lines 1-2).
     pub fn start_on<P: Plant + ?Sized>(
         mut self,
         plant: &P,
@@ -232,12 +233,18 @@ impl<L: Learner, W: WorkspaceModel> SkillBabblerBuilder<L, W> {
                 got: x_ini.len(),
             });
         }
-        self.start(y_ini, x_ini)
+        self.start(Demonstration::new(y_ini, x_ini))
     }
 
-    /// Starts the babbler on the demonstration `y_ini` (length N) and its observed outcome
-    /// `x_ini` (length M): initialises both models on it (Algorithm 1, lines 1-2).
-    pub fn start(self, mut y_ini: Vec<f64>, x_ini: Vec<f64>) -> Result<SkillBabbler<L::Model, W>> {
+    /// Starts the babbler on the demonstration (its action `y_ini`, length N, and observed
+    /// outcome `x_ini`, length M): checks the settings, then initialises both models on it
+    /// (Algorithm 1, lines 1-2).
+    pub fn start(self, demo: Demonstration) -> Result<SkillBabbler<L::Model, W>> {
+        let params = self.params?;
+        let Demonstration {
+            action: mut y_ini,
+            outcome: x_ini,
+        } = demo;
         let (n, m) = (y_ini.len(), x_ini.len());
         check::at_least("initial action dimension", n, 1)?;
         check::at_least("initial outcome dimension", m, 1)?;
@@ -272,7 +279,12 @@ impl<L: Learner, W: WorkspaceModel> SkillBabblerBuilder<L, W> {
             ));
         }
         let mut rng = BabbleRng::seed_from_u64(self.seed);
-        let model = self.learner.init(&x_ini, &y_ini, &mut rng)?;
+        let demo = Demonstration::new(y_ini, x_ini);
+        let model = self.learner.init(&demo, &mut rng)?;
+        let Demonstration {
+            action: y_ini,
+            outcome: x_ini,
+        } = demo;
         if model.input_dim() != m || model.output_dim() != n {
             return Err(Error::IncompatibleState(format!(
                 "the learner made a {}→{} model for a {m}→{n} task",
@@ -288,7 +300,7 @@ impl<L: Learner, W: WorkspaceModel> SkillBabblerBuilder<L, W> {
             selection: self.selection,
             noise: self.noise,
             criteria,
-            params: self.params,
+            params,
             bounds: self.bounds,
             outcome_bounds: self.outcome_bounds,
             rng,
@@ -381,7 +393,7 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
     /// Withdraws the pending proposal (a plant or a criterion that failed): the babbler returns
     /// to exactly where it was before that `ask`, its random stream and the seed's age
     /// included. Returns whether there was a proposal to withdraw.
-    pub fn cancel(&mut self) -> bool {
+    pub fn withdraw(&mut self) -> bool {
         let Some(p) = self.pending.take() else {
             return false;
         };

@@ -27,9 +27,9 @@ pub use criteria::{
 };
 pub use episode::{EpisodeReport, Proposal, StopReason, StopRule};
 pub use exploration::{ExplorationNoise, GaussianNoise};
-pub use model::{InverseModel, Learner, Samples};
+pub use model::{Demonstration, InverseModel, Learner, Samples};
 pub use observer::{Control, Frequency, Observer, Observers};
-pub use params::{Check, Valid};
+pub use params::{Check, IntoValid, Valid};
 pub use plant::{ActionBounds, Plant, Rollout, Trajectory, batch_rows, rollout_each};
 pub use rows::Rows;
 pub use workspace::{InverseAge, Prototypes, SeedSelection, WorkspaceModel};

@@ -126,13 +126,31 @@ pub trait InverseModel: Send + Sync {
     }
 }
 
-/// A learner's settings: creates an inverse model from the initial pair `(x_ini, y_ini)`.
+/// A demonstration: an action and the outcome it produced, the pair `(y_ini, x_ini)` that
+/// Algorithm 1 starts from.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Demonstration {
+    /// `y_ini`, the demonstrated action (length N, action unit).
+    pub action: Vec<f64>,
+    /// `x_ini`, its outcome (length M, outcome unit).
+    pub outcome: Vec<f64>,
+}
+
+impl Demonstration {
+    /// The demonstration of `action` (length N) with its observed `outcome` (length M).
+    pub fn new(action: Vec<f64>, outcome: Vec<f64>) -> Demonstration {
+        Demonstration { action, outcome }
+    }
+}
+
+/// A learner's settings: creates an inverse model from the demonstration.
 ///
 /// The babbler calls this with its own random stream, so random initialisations (ELM weights)
 /// are part of the run's seed.
 pub trait Learner {
     /// The model this learner creates.
     type Model: InverseModel;
-    /// Checks the settings and creates the model initialised on `(x_ini, y_ini)`.
-    fn init(&self, x_ini: &[f64], y_ini: &[f64], rng: &mut BabbleRng) -> Result<Self::Model>;
+    /// Checks the settings and creates the model initialised on the demonstration (its
+    /// outcome as the input, its action as the output).
+    fn init(&self, demo: &Demonstration, rng: &mut BabbleRng) -> Result<Self::Model>;
 }

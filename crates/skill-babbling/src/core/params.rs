@@ -17,6 +17,25 @@ pub trait Check: Sized {
     }
 }
 
+/// Settings as a constructor takes them: checked ([`Valid`]) or not yet (then checked when
+/// the constructor runs, so that the error names the setting there).
+pub trait IntoValid<P> {
+    /// The settings, checked.
+    fn into_valid(self) -> Result<Valid<P>>;
+}
+
+impl<P: Check> IntoValid<P> for P {
+    fn into_valid(self) -> Result<Valid<P>> {
+        self.check()
+    }
+}
+
+impl<P: Check> IntoValid<P> for Valid<P> {
+    fn into_valid(self) -> Result<Valid<P>> {
+        Ok(self)
+    }
+}
+
 /// Settings that passed [`Check::check`]; read them through `Deref`.
 ///
 /// Deserialising a `Valid<P>` checks the settings again, so a file cannot smuggle in a value

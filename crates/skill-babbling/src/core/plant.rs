@@ -166,6 +166,12 @@ pub trait Plant: Send + Sync {
     /// what happened.
     fn rollout(&self, action: &[f64]) -> Rollout;
 
+    /// The plant as `Any`, for code that draws or describes plants of a known type (the
+    /// command line's figures of a bin-picking cell); `None` hides the type.
+    fn as_any(&self) -> Option<&dyn std::any::Any> {
+        None
+    }
+
     /// Executes all actions of an episode, `actions` row-major `R × N`, and returns the R
     /// rollouts in order.
     ///
@@ -224,6 +230,9 @@ macro_rules! forward_plant {
             }
             fn outcome_bounds(&self) -> Option<&ActionBounds> {
                 (**self).outcome_bounds()
+            }
+            fn as_any(&self) -> Option<&dyn std::any::Any> {
+                (**self).as_any()
             }
             fn rollout(&self, action: &[f64]) -> Rollout {
                 (**self).rollout(action)

@@ -3,85 +3,27 @@
 //! Every default is the paper's value, with its source beside it; where the paper is silent,
 //! the choice is explained in `docs/design.md`.
 
-pub use super::tasks::{BinSettings, ViaSettings};
-use super::tasks::{bin_task, via_task};
 use crate::core::{Check, Valid};
 use crate::error::{Error, Result};
-use crate::learners::{AnyLearner, ElmParams, HybridParams, LearnerKind, LlmParams};
+use crate::learners::{AnyLearner, ElmParams, HybridParams, InputScaling, LearnerKind, LlmParams};
+use crate::tasks::{DynTask, RunView, registry};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+use std::sync::Arc;
 
 /// An error about the settings as a whole (not one setting's range).
 fn invalid(msg: impl Into<String>) -> Error {
     Error::Config(msg.into())
 }
 
-/// The experiments of the paper.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum ExperimentKind {
-    /// Sect. 4.2: an N-joint planar arm reaching 2-D end-effector positions.
-    PlanarArm,
-    /// Sect. 4.1: a 2-joint arm controlling only the end-effector height.
-    ArmHeight,
-    /// Sect. 5.2: DMP handwriting motions through parameterized via points.
-    ViaPoints,
-    /// Sect. 5.3: a 7-joint KUKA LWR picking from a bin without collisions.
-    BinPicking,
-}
-
-impl ExperimentKind {
-    /// Every experiment, in the paper's order.
-    pub const ALL: [ExperimentKind; 4] = [
-        ExperimentKind::ArmHeight,
-        ExperimentKind::PlanarArm,
-        ExperimentKind::ViaPoints,
-        ExperimentKind::BinPicking,
-    ];
-
-    /// The name used on the command line and in files.
-    pub fn name(self) -> &'static str {
-        match self {
-            ExperimentKind::PlanarArm => "planar-arm",
-            ExperimentKind::ArmHeight => "arm-height",
-            ExperimentKind::ViaPoints => "via-points",
-            ExperimentKind::BinPicking => "bin-picking",
-        }
-    }
-}
-
-/// Where the 2-joint height task starts (Figs. 3 and 4).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum HeightStart {
-    /// `y_ini = (π/4, −π/2)`, Fig. 3.
-    ElbowUp,
-    /// Close to the stretched-elbow singularity, Fig. 4.
-    NearSingular,
-}
-
-impl std::str::FromStr for ExperimentKind {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        ExperimentKind::ALL
-            .into_iter()
-            .find(|e| e.name() == s)
-            .ok_or_else(|| {
-                Error::setting(
-                    "experiment",
-                    format!("`{s}`"),
-                    "one of `arm-height`, `planar-arm`, `via-points`, `bin-picking`",
-                )
-            })
-    }
-}
-
 /// Every setting of one run. Written back, fully resolved, as `settings.toml`.
+///
+/// The task's own settings (`dof = 10`, `[via]`, `[bin]`) stand at the top level beside the
+/// run's and are kept, as written, in [`Config::task`]; the task reads and checks them.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct Config {
-    /// Which experiment.
-    pub experiment: ExperimentKind,
+    /// Which task: a name in the [`registry`] (`planar-arm`, …).
+    pub experiment: String,
     /// Seed of the run's random stream.
     pub seed: u64,
     /// Episode budget.
@@ -123,18 +65,6 @@ pub struct Config {
     /// (the arm-height figures use them).
     #[serde(default)]
     pub snapshots: Vec<u64>,
-    /// Number of joints (planar-arm only).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub dof: Option<usize>,
-    /// Start posture (arm-height only).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub start: Option<HeightStart>,
-    /// The demonstration and criteria of the via-point task (via-points only).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub via: Option<ViaSettings>,
-    /// The criteria and noise of the bin-picking task (bin-picking only).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub bin: Option<BinSettings>,
     /// The learner (default: the paper's ELM; `llm` and `hybrid` by name).
     pub learner: LearnerKind,
     /// ELM settings.
@@ -149,6 +79,10 @@ pub struct Config {
     /// the paper's 2/V when resolving.
     #[serde(skip)]
     pub elm_range_default: bool,
+    /// The task's own settings, as written in the file (its keys at the top level); checked
+    /// by the task.
+    #[serde(flatten)]
+    pub task: toml::Table,
 }
 
 fn default_idle_limit() -> u64 {
@@ -159,110 +93,67 @@ fn default_checkpoint_seconds() -> f64 {
     5.0
 }
 
-/// The largest arm this tool builds; far beyond the paper's 50 joints.
-pub const MAX_DOF: usize = 1000;
+pub use crate::tasks::planar_arm::MAX_DOF;
 
 impl Config {
-    /// The paper's settings for `experiment`.
-    pub fn preset(experiment: ExperimentKind) -> Config {
+    /// The preset of the task named `experiment` (the paper's settings for the paper's
+    /// tasks).
+    pub fn preset(experiment: &str) -> Result<Config> {
+        let task = registry().get(experiment)?;
+        let (run, settings) = task.preset()?;
         // Where the paper gives no value, docs/design.md says why the default was chosen.
-        let common = Config {
-            experiment,
+        Ok(Config {
+            experiment: experiment.into(),
             seed: 1,
-            // Sect. 4.2: 1000 episodes on the 10-joint arm (Figs. 5/6 run to 2000).
-            episodes: 1000,
+            episodes: run.episodes,
             // Alg. 1 line 17 stops when the workspace model stops growing; off by default so
             // that runs of one experiment have one length (docs/design.md §1).
             patience: None,
             idle_limit: default_idle_limit(),
-            // Sect. 4.2: R = 10 rollouts per episode.
-            rollouts: 10,
-            // Sect. 4.2: γ = 0.1 m.
-            gamma: 0.1,
+            rollouts: run.rollouts,
+            gamma: run.gamma,
             // σ_tsk = 0.75 γ (docs/design.md §1).
             sigma_task: None,
-            // Planar arms: 0.2·√(10/N) rad, resolved from `dof` (docs/design.md §3; the paper
-            // refers to Rolf et al. 2011).
-            sigma_act: None,
-            eval_every: 10,
-            parallel: false,
-            direction: false,
-            checkpoint_every: 100,
+            sigma_act: run.sigma_act,
+            eval_every: run.eval_every,
+            parallel: run.parallel,
+            direction: run.direction,
+            checkpoint_every: run.checkpoint_every,
             checkpoint_seconds: default_checkpoint_seconds(),
-            snapshots: Vec::new(),
-            dof: None,
-            start: None,
-            via: None,
-            bin: None,
-            // Not in the paper: the hybrid (the ELM with a locally linear model of its residual,
-            // docs/design.md §2) starts as fast as the paper's ELM and ends as precise as its
-            // LLM, within 1.5 × the ELM's time per episode on the 10-joint arm (issue 14).
-            // The paper's learners are `learner = "elm"` and `"llm"`; `reproduce` uses them.
+            snapshots: run.snapshots,
+            // Not in the paper: the hybrid (the ELM with a locally linear model of its
+            // residual, docs/design.md §2) starts as fast as the paper's ELM and ends as precise
+            // as its LLM. The paper's learners are `learner = "elm"` and `"llm"`; `reproduce`
+            // uses them.
             learner: LearnerKind::Hybrid,
             // Sect. 4.1 and Appendix: H = 250, ε = 0.001, λ = 1 − 1e−6, input weights in
             // [−2, 2], biases in [−1, 1].
             elm: ElmParams::default(),
             // Sect. 4.2: d = γ, η = 0.25.
-            llm: LlmParams::default(),
-            // Not in the paper: the LLM's d = γ and η = 0.25 for the residual (docs/design.md §2).
-            hybrid: HybridParams::default(),
+            llm: LlmParams {
+                radius: run.gamma,
+                ..LlmParams::default()
+            },
+            // Not in the paper: the LLM's d = γ and η = 0.25 for the residual (docs/design.md
+            // §2).
+            hybrid: HybridParams {
+                radius: run.gamma,
+                ..HybridParams::default()
+            },
             elm_range_default: true,
-        };
-        let mut preset = match experiment {
-            // Sect. 4.2: a 10-joint arm.
-            ExperimentKind::PlanarArm => Config {
-                dof: Some(10),
-                ..common
-            },
-            // Sect. 4.1: R = 100, γ = 0.2, σ_act = 15° = 0.26 rad, 17 episodes shown in Fig. 3
-            // (the run goes to 20); the snapshots are the episodes that Figs. 3/4 draw.
-            ExperimentKind::ArmHeight => Config {
-                episodes: 20,
-                rollouts: 100,
-                gamma: 0.2,
-                sigma_act: Some(0.26),
-                eval_every: 1,
-                checkpoint_every: 10,
-                snapshots: vec![2, 3, 17, 20],
-                start: Some(HeightStart::ElbowUp),
-                // Not in the paper's (3)-(4); see README ("The height task"): without it,
-                // rollouts past the singular postures at ±1 m pull the model across branches.
-                direction: true,
-                ..common
-            },
-            // Sect. 5.2: R = 20, γ = 0.1, 5000 episodes (Fig. 11); σ_act = 0.1·std(y_ini) and the
-            // ELM input range 2/V are resolved from the demonstration.
-            ExperimentKind::ViaPoints => Config {
-                episodes: 5000,
-                rollouts: 20,
-                gamma: 0.1,
-                eval_every: 50,
-                checkpoint_every: 500,
-                via: Some(ViaSettings::default()),
-                ..common
-            },
-            // Sect. 5.3.2: R = 10, γ = 0.02 m, 5000 episodes (Fig. 14); the diagonal noise is
-            // in `[bin]`. Rollouts are costly (130 collision checks), so they run in parallel.
-            ExperimentKind::BinPicking => Config {
-                episodes: 5000,
-                rollouts: 10,
-                gamma: 0.02,
-                eval_every: 100,
-                checkpoint_every: 500,
-                parallel: true,
-                bin: Some(BinSettings::default()),
-                ..common
-            },
-        };
-        preset.llm.radius = preset.gamma;
-        preset.hybrid.radius = preset.gamma;
-        preset
+            task: settings,
+        })
+    }
+
+    /// The registered task these settings are for.
+    pub fn task(&self) -> Result<Arc<dyn DynTask>> {
+        registry().get(&self.experiment)
     }
 
     /// The preset for `experiment`, overridden by the TOML file at `path` (if any).
-    pub fn load(experiment: ExperimentKind, path: Option<&Path>) -> Result<Config> {
+    pub fn load(experiment: &str, path: Option<&Path>) -> Result<Config> {
         let Some(path) = path else {
-            return Ok(Config::preset(experiment));
+            return Config::preset(experiment);
         };
         let text = std::fs::read_to_string(path)
             .map_err(|e| Error::io("cannot read config file", path, e))?;
@@ -271,18 +162,18 @@ impl Config {
     }
 
     /// The preset overridden by the settings in `text` (TOML); unknown keys are errors.
-    pub fn from_toml(experiment: ExperimentKind, text: &str) -> Result<Config> {
+    pub fn from_toml(experiment: &str, text: &str) -> Result<Config> {
+        let preset = Config::preset(experiment)?;
         let user: toml::Table = toml::from_str(text).map_err(|e| invalid(e.to_string()))?;
         if let Some(e) = user.get("experiment") {
-            let named: ExperimentKind = e
-                .clone()
-                .try_into()
-                .map_err(|e| invalid(format!("setting `experiment`: {e}")))?;
+            let Some(named) = e.as_str() else {
+                return Err(invalid(format!(
+                    "setting `experiment`: expected a task's name, found {e}"
+                )));
+            };
             if named != experiment {
                 return Err(invalid(format!(
-                    "the file is for experiment `{}`, but `{}` was asked for",
-                    named.name(),
-                    experiment.name()
+                    "the file is for experiment `{named}`, but `{experiment}` was asked for"
                 )));
             }
         }
@@ -294,10 +185,30 @@ impl Config {
         let radius_given = given("llm", "radius");
         let hybrid_radius_given = given("hybrid", "radius");
         let range_given = given("elm", "input_range");
-        let mut merged = toml::Table::try_from(Config::preset(experiment))
-            .map_err(|e| invalid(e.to_string()))?;
+        let mut merged = toml::Table::try_from(preset).map_err(|e| invalid(e.to_string()))?;
         merge(&mut merged, user);
         let mut config: Config = merged.try_into().map_err(|e| invalid(e.to_string()))?;
+        // A key that is neither the run's nor the task's is an error naming it, and naming the
+        // task it belongs to where it is another's.
+        let own = preset_keys(experiment)?;
+        for key in config.task.keys() {
+            if own.contains(key) {
+                continue;
+            }
+            for other in registry().all() {
+                if other.name() != experiment && preset_keys(other.name())?.contains(key) {
+                    let what = match &config.task[key] {
+                        toml::Value::Table(_) => format!("the `[{key}]` settings apply"),
+                        _ => format!("setting `{key}` applies"),
+                    };
+                    return Err(invalid(format!(
+                        "{what} to {} only, not to {experiment}",
+                        other.name()
+                    )));
+                }
+            }
+        }
+        config.task()?.parse(&config.task)?;
         config.elm_range_default = !range_given;
         if !radius_given {
             config.llm.radius = config.gamma;
@@ -311,86 +222,25 @@ impl Config {
     /// Fills in the settings whose defaults depend on others, then checks every range: only
     /// resolved, checked settings build an experiment.
     pub fn resolve(mut self) -> Result<Valid<Config>> {
-        match self.experiment {
-            ExperimentKind::PlanarArm => {
-                if self.start.is_some() {
-                    return Err(invalid("setting `start` applies to arm-height only"));
-                }
-                let dof = self.dof.unwrap_or(10);
-                if !(2..=MAX_DOF).contains(&dof) {
-                    return Err(Error::setting(
-                        "dof",
-                        dof,
-                        format!(
-                            "an integer in [2, {MAX_DOF}] (one joint reaches only an arc, with no \
-                             test target inside it)"
-                        ),
-                    ));
-                }
-                self.dof = Some(dof);
-                self.sigma_act
-                    .get_or_insert(crate::tasks::planar_arm::paper_sigma_act(dof));
-            }
-            ExperimentKind::ArmHeight => {
-                if self.dof.is_some() {
-                    return Err(invalid(
-                        "setting `dof` applies to planar-arm only (the height task has 2 joints)",
-                    ));
-                }
-                self.start.get_or_insert(HeightStart::ElbowUp);
-                self.sigma_act.get_or_insert(0.26);
-            }
-            ExperimentKind::ViaPoints => {
-                if self.dof.is_some() || self.start.is_some() {
-                    return Err(invalid(
-                        "settings `dof` and `start` do not apply to via-points",
-                    ));
-                }
-                let via = self.via.get_or_insert_with(ViaSettings::default);
-                via.check_ref()?;
-                let task = via_task(via)?;
-                via.count = Some(task.via_points().len());
-                self.sigma_act.get_or_insert(task.paper_sigma_act());
-            }
-            ExperimentKind::BinPicking => {
-                if self.dof.is_some() || self.start.is_some() {
-                    return Err(invalid(
-                        "settings `dof` and `start` do not apply to bin-picking",
-                    ));
-                }
-                if self.sigma_act.is_some() {
-                    return Err(invalid(
-                        "setting `sigma_act` does not apply to bin-picking, whose noise is \
-                         diagonal: set `[bin] weight_noise` (× std(ω)) and `goal_noise` (rad)",
-                    ));
-                }
-                let bin = self.bin.get_or_insert_with(BinSettings::default);
-                if bin.scale_inputs && self.elm.input_scaling.is_none() {
-                    self.elm.input_scaling = Some(bin_task()?.input_scaling());
-                }
-                for (name, v) in [
-                    ("bin.path_alpha", bin.path_alpha),
-                    ("bin.weight_noise", bin.weight_noise),
-                    ("bin.goal_noise", bin.goal_noise),
-                ] {
-                    crate::error::check::level(name, v)?;
-                }
-            }
+        let task = self.task()?;
+        let run = RunView {
+            gamma: self.gamma,
+            sigma_act: self.sigma_act,
+        };
+        let resolved = task.resolve(&mut self.task, &run)?;
+        if let Some(sigma) = resolved.sigma_act {
+            self.sigma_act.get_or_insert(sigma);
         }
-        if self.experiment != ExperimentKind::ViaPoints && self.via.is_some() {
-            return Err(invalid("the `[via]` settings apply to via-points only"));
+        if let Some(region) = &resolved.target_box
+            && self.elm.input_scaling.is_none()
+        {
+            self.elm.input_scaling = Some(InputScaling::of_box(region));
         }
-        if self.experiment != ExperimentKind::BinPicking && self.bin.is_some() {
-            return Err(invalid("the `[bin]` settings apply to bin-picking only"));
+        if self.elm_range_default && resolved.outcome_points > 1 {
+            // The paper's ELM input range for V via points (Sect. 5.2.1).
+            self.elm.input_range = 2.0 / resolved.outcome_points as f64;
         }
         self.sigma_task.get_or_insert(0.75 * self.gamma);
-        if let (Some(v), true) = (
-            self.via.as_ref().and_then(|v| v.count),
-            self.elm_range_default,
-        ) {
-            // The paper's ELM input range for V via points (Sect. 5.2.1).
-            self.elm.input_range = 2.0 / v as f64;
-        }
         self.elm_range_default = false;
         self.check()
     }
@@ -444,12 +294,10 @@ impl Check for Config {
         }
         crate::error::check::scale("gamma", self.gamma)?;
         crate::error::check::scale("sigma_task", self.sigma_task.unwrap_or(f64::NAN))?;
-        // Bin picking has a diagonal noise in `[bin]` and no σ_act.
-        let sa = match (self.experiment, self.sigma_act) {
-            (ExperimentKind::BinPicking, None) => 0.0,
-            (_, s) => s.unwrap_or(f64::NAN),
-        };
-        crate::error::check::level("sigma_act", sa)?;
+        // A task with a noise of its own (bin picking's diagonal one) has no σ_act.
+        if let Some(sa) = self.sigma_act {
+            crate::error::check::level("sigma_act", sa)?;
+        }
         self.elm.check_ref()?;
         self.llm.check_ref()?;
         self.hybrid.check_ref()?;
@@ -465,22 +313,68 @@ impl Config {
 
     /// A short label, e.g. `planar-arm-dof10-seed1`.
     pub fn label(&self) -> String {
-        let variant = match (&self.dof, &self.via) {
-            (Some(d), _) => format!("-dof{d}"),
-            (None, Some(v)) => format!("-{}", v.lasa_shape.as_deref().unwrap_or(&v.shape)),
-            _ => String::new(),
-        };
+        let variant = self
+            .task()
+            .and_then(|t| t.label(&self.task))
+            .unwrap_or_default();
         let learner = match self.learner {
             LearnerKind::Elm => "",
             LearnerKind::Llm => "-llm",
             LearnerKind::Hybrid => "-hybrid",
         };
-        format!(
-            "{}{variant}{learner}-seed{}",
-            self.experiment.name(),
-            self.seed
-        )
+        format!("{}{variant}{learner}-seed{}", self.experiment, self.seed)
     }
+
+    /// The task's setting `key` (`dof`, or `via.shape` inside `[via]`), if set.
+    pub fn task_setting(&self, key: &str) -> Option<&toml::Value> {
+        let mut parts = key.split('.');
+        let mut value = self.task.get(parts.next()?)?;
+        for part in parts {
+            value = value.as_table()?.get(part)?;
+        }
+        Some(value)
+    }
+
+    /// Sets the task's setting `key` (`dof`, or `via.shape` inside `[via]`, creating the
+    /// table); checked when the settings are resolved.
+    pub fn set_task_setting(&mut self, key: &str, value: toml::Value) -> Result<()> {
+        let mut parts: Vec<&str> = key.split('.').collect();
+        let last = parts.pop().unwrap_or_default();
+        let mut table = &mut self.task;
+        for part in parts {
+            let entry = table
+                .entry(part)
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            let Some(t) = entry.as_table_mut() else {
+                return Err(invalid(format!(
+                    "setting `{key}`: `{part}` is not a table in the {} settings",
+                    self.experiment
+                )));
+            };
+            table = t;
+        }
+        table.insert(last.into(), value);
+        Ok(())
+    }
+
+    /// Removes the task's setting `key`, if set.
+    pub fn clear_task_setting(&mut self, key: &str) {
+        let mut parts: Vec<&str> = key.split('.').collect();
+        let last = parts.pop().unwrap_or_default();
+        let mut table = &mut self.task;
+        for part in parts {
+            match table.get_mut(part).and_then(|v| v.as_table_mut()) {
+                Some(t) => table = t,
+                None => return,
+            }
+        }
+        table.remove(last);
+    }
+}
+
+/// The top-level keys of the settings of the task named `task`'s preset.
+fn preset_keys(task: &str) -> Result<Vec<String>> {
+    Ok(registry().get(task)?.preset()?.1.keys().cloned().collect())
 }
 
 /// Overwrites `base` with `user`, recursing into tables so that `[elm] hidden = 100` keeps the
@@ -502,11 +396,11 @@ mod tests {
 
     #[test]
     fn presets_resolve() {
-        let c = Config::preset(ExperimentKind::PlanarArm).resolve().unwrap();
-        assert_eq!(c.dof, Some(10));
+        let c = Config::preset("planar-arm").unwrap().resolve().unwrap();
+        assert_eq!(c.task_setting("dof"), Some(&toml::Value::Integer(10)));
         assert_eq!(c.sigma_task, Some(0.75 * 0.1));
         assert!((c.sigma_act.unwrap() - 0.2).abs() < 1e-15);
-        let h = Config::preset(ExperimentKind::ArmHeight).resolve().unwrap();
+        let h = Config::preset("arm-height").unwrap().resolve().unwrap();
         assert_eq!((h.rollouts, h.gamma, h.sigma_act), (100, 0.2, Some(0.26)));
         assert!(h.direction && !c.direction);
     }
@@ -516,7 +410,7 @@ mod tests {
     #[test]
     fn hybrid_settings_follow_gamma_and_the_elm() {
         let c = Config::from_toml(
-            ExperimentKind::BinPicking,
+            "bin-picking",
             "learner = \"hybrid\"\n[hybrid]\nlearning_rate = 0.5\n",
         )
         .unwrap()
@@ -531,24 +425,20 @@ mod tests {
             "bin picking's input scaling lost"
         );
         assert_eq!(h.residual.radius, 0.02);
-        let c = Config::from_toml(ExperimentKind::PlanarArm, "gamma = 0.2\n[hybrid]\n").unwrap();
+        let c = Config::from_toml("planar-arm", "gamma = 0.2\n[hybrid]\n").unwrap();
         assert_eq!(c.hybrid.radius, 0.2);
-        let c = Config::from_toml(ExperimentKind::PlanarArm, "[hybrid]\nradius = 0.3\n").unwrap();
+        let c = Config::from_toml("planar-arm", "[hybrid]\nradius = 0.3\n").unwrap();
         assert_eq!((c.hybrid.radius, c.llm.radius), (0.3, 0.1));
         // The hybrid is the default learner; folder names mark every learner but the ELM.
         assert_eq!(c.learner, LearnerKind::Hybrid);
         assert_eq!(c.label(), "planar-arm-dof10-hybrid-seed1");
-        let c = Config::from_toml(ExperimentKind::PlanarArm, "learner = \"elm\"\n").unwrap();
+        let c = Config::from_toml("planar-arm", "learner = \"elm\"\n").unwrap();
         assert_eq!(c.label(), "planar-arm-dof10-seed1");
     }
 
     #[test]
     fn toml_overrides_keep_the_rest() {
-        let c = Config::from_toml(
-            ExperimentKind::PlanarArm,
-            "episodes = 5\n[elm]\nhidden = 40\n",
-        )
-        .unwrap();
+        let c = Config::from_toml("planar-arm", "episodes = 5\n[elm]\nhidden = 40\n").unwrap();
         assert_eq!(c.episodes, 5);
         assert_eq!(c.elm.hidden, 40);
         assert_eq!(c.elm.epsilon, 1e-3);
@@ -557,8 +447,8 @@ mod tests {
 
     #[test]
     fn resolved_settings_round_trip() {
-        let c = Config::preset(ExperimentKind::ArmHeight).resolve().unwrap();
-        let back = Config::from_toml(ExperimentKind::ArmHeight, &c.to_toml().unwrap()).unwrap();
+        let c = Config::preset("arm-height").unwrap().resolve().unwrap();
+        let back = Config::from_toml("arm-height", &c.to_toml().unwrap()).unwrap();
         assert_eq!(&back, &*c);
     }
 
@@ -579,7 +469,7 @@ mod tests {
             ("[elm]\nepsilon = 0.0", "elm.epsilon"),
         ];
         for (text, name) in cases {
-            let err = Config::from_toml(ExperimentKind::PlanarArm, text)
+            let err = Config::from_toml("planar-arm", text)
                 .and_then(Config::resolve)
                 .expect_err(text);
             let msg = format!("{err:#}");
@@ -589,9 +479,7 @@ mod tests {
 
     #[test]
     fn bin_picking_preset_and_its_checks() {
-        let c = Config::preset(ExperimentKind::BinPicking)
-            .resolve()
-            .unwrap();
+        let c = Config::preset("bin-picking").unwrap().resolve().unwrap();
         assert_eq!((c.rollouts, c.gamma, c.episodes), (10, 0.02, 5000));
         assert_eq!(c.sigma_act, None);
         let s = c
@@ -601,7 +489,7 @@ mod tests {
             .expect("inputs scaled to the bin");
         assert_eq!(s.half_width, vec![0.15; 3]);
         assert!((s.centre[0] - 0.48).abs() < 1e-12);
-        let back = Config::from_toml(ExperimentKind::BinPicking, &c.to_toml().unwrap()).unwrap();
+        let back = Config::from_toml("bin-picking", &c.to_toml().unwrap()).unwrap();
         assert_eq!(back.resolve().unwrap(), c);
         for (text, name) in [
             ("sigma_act = 0.1", "sigma_act"),
@@ -611,12 +499,12 @@ mod tests {
             ("[bin]\npath_alfa = 1.0", "path_alfa"),
             ("dof = 3", "dof"),
         ] {
-            let err = Config::from_toml(ExperimentKind::BinPicking, text)
+            let err = Config::from_toml("bin-picking", text)
                 .and_then(Config::resolve)
                 .expect_err(text);
             assert!(format!("{err:#}").contains(name), "`{text}` gave `{err:#}`");
         }
-        let err = Config::from_toml(ExperimentKind::PlanarArm, "[bin]\npath_alpha = 1.0")
+        let err = Config::from_toml("planar-arm", "[bin]\npath_alpha = 1.0")
             .and_then(Config::resolve)
             .unwrap_err();
         assert!(format!("{err:#}").contains("[bin]"), "{err:#}");
@@ -624,14 +512,13 @@ mod tests {
 
     #[test]
     fn rejects_unknown_keys_and_wrong_experiment() {
-        let err = Config::from_toml(ExperimentKind::PlanarArm, "gama = 0.1").unwrap_err();
+        let err = Config::from_toml("planar-arm", "gama = 0.1").unwrap_err();
         assert!(format!("{err:#}").contains("gama"), "{err:#}");
-        let err = Config::from_toml(ExperimentKind::PlanarArm, "[elm]\nhiden = 3").unwrap_err();
+        let err = Config::from_toml("planar-arm", "[elm]\nhiden = 3").unwrap_err();
         assert!(format!("{err:#}").contains("hiden"), "{err:#}");
-        let err = Config::from_toml(ExperimentKind::PlanarArm, "experiment = \"arm-height\"")
-            .unwrap_err();
+        let err = Config::from_toml("planar-arm", "experiment = \"arm-height\"").unwrap_err();
         assert!(format!("{err:#}").contains("arm-height"), "{err:#}");
-        let err = Config::from_toml(ExperimentKind::ArmHeight, "dof = 3")
+        let err = Config::from_toml("arm-height", "dof = 3")
             .and_then(Config::resolve)
             .unwrap_err();
         assert!(format!("{err:#}").contains("dof"), "{err:#}");

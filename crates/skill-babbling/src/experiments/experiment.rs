@@ -1,18 +1,17 @@
-//! An experiment of the paper as a library value: the plant, the demonstration, the criteria,
-//! the exploration noise, the test sets, the rollout metrics and the baseline, assembled from
-//! one resolved, checked [`Config`].
+//! An experiment as a library value: a registered task's plant, demonstration, criteria,
+//! exploration noise, test sets, rollout metrics and baseline, with the learner and the babbling
+//! settings, assembled from one resolved, checked [`Config`].
 
-use super::config::{Config, ExperimentKind, HeightStart};
-pub use super::tasks::{bin_task, via_task};
+use super::config::Config;
 use crate::core::{
-    BabblingParams, Cancel, Check, Criterion, Direction, Feasible, GaussianNoise, InverseModel,
-    Plant, Prototypes, Valid,
+    BabblingParams, Cancel, Check, Criterion, Direction, GaussianNoise, InverseModel, Plant,
+    Prototypes, Valid,
 };
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::evaluation::coverage::WorkspaceCoverage;
-use crate::evaluation::{Evaluation, Evaluator, MetricKey, RolloutMetric, TestSet};
+use crate::evaluation::{Evaluation, Evaluator, RolloutMetric, TestSet};
 use crate::learners::{AnyLearner, Babbler};
-use crate::tasks::planar_arm::{ArmHeight, PlanarArm, height_targets, paper_workspace};
+use crate::tasks::TaskSetup;
 use std::sync::Arc;
 
 /// One experiment of the paper, ready to babble: build babblers with
@@ -52,70 +51,27 @@ impl Experiment {
     /// [`Error::Cancelled`](crate::Error::Cancelled) once `cancel` asks.
     pub fn with_cancel(config: Valid<Config>, cancel: &Cancel) -> Result<Experiment> {
         let c = &*config;
-        let mut criteria: Vec<Arc<dyn Criterion>> = Vec::new();
-        let mut rollout_metrics = Vec::new();
-        let mut workspace_sample = None;
-        let mut baseline: Option<Arc<dyn InverseModel>> = None;
-        let mut diagonal = None;
-        let (plant, initial_action, test_sets): (Arc<dyn Plant>, Vec<f64>, Vec<TestSet>) =
-            match c.experiment {
-                ExperimentKind::PlanarArm => {
-                    let arm = PlanarArm::paper(c.dof.unwrap_or(10))?;
-                    let ws = paper_workspace(&arm, cancel)?;
-                    workspace_sample = Some(WorkspaceCoverage::from_points(ws.points)?);
-                    (Arc::new(arm.clone()), arm.home_posture(), ws.test_sets)
-                }
-                ExperimentKind::ArmHeight => {
-                    let task = ArmHeight::new();
-                    let y_ini = match c.start.unwrap_or(HeightStart::ElbowUp) {
-                        HeightStart::ElbowUp => task.elbow_up_start(),
-                        HeightStart::NearSingular => task.near_singular_start(),
-                    };
-                    (Arc::new(task), y_ini, vec![height_targets()])
-                }
-                ExperimentKind::ViaPoints => {
-                    let via = c.via.clone().unwrap_or_default();
-                    let task = via_task(&via)?;
-                    if via.jerk_alpha > 0.0 {
-                        criteria.push(Arc::new(
-                            task.jerk_criterion(via.jerk_alpha, via.jerk_norm)?,
-                        ));
-                    }
-                    criteria.push(Arc::new(task.region_criterion(via.region_radius)?));
-                    let jerk = task.rollout_jerk();
-                    let demo_jerk = task.demo_jerk();
-                    // The jerk of each test motion relative to the demonstration's.
-                    rollout_metrics.push(RolloutMetric::new(MetricKey::RELATIVE_JERK, move |r| {
-                        jerk(r) / demo_jerk
-                    }));
-                    let y_ini = task.initial_action();
-                    let sets = vec![task.test_set()];
-                    (Arc::new(task), y_ini, sets)
-                }
-                ExperimentKind::BinPicking => {
-                    let bin = c.bin.clone().unwrap_or_default();
-                    let task = bin_task()?;
-                    criteria.push(Arc::new(task.region_criterion()));
-                    if bin.path_alpha > 0.0 {
-                        criteria.push(Arc::new(
-                            task.path_length_criterion(bin.path_alpha, bin.path_norm)?,
-                        ));
-                    }
-                    criteria.push(Arc::new(Feasible));
-                    rollout_metrics.push(RolloutMetric::collision_free());
-                    diagonal = Some(task.paper_noise_with(bin.weight_noise, bin.goal_noise));
-                    baseline = Some(Arc::new(task.baseline()));
-                    let y_ini = task.initial_action();
-                    let sets = vec![task.test_set()];
-                    (Arc::new(task), y_ini, sets)
-                }
-            };
+        let TaskSetup {
+            plant,
+            demonstration: initial_action,
+            test_sets,
+            workspace_sample,
+            mut criteria,
+            rollout_metrics,
+            noise,
+            baseline,
+        } = c.task()?.setup(&c.task, cancel)?;
         if c.direction {
             criteria.push(Arc::new(Direction));
         }
-        let noise = match diagonal {
-            Some(sigmas) => GaussianNoise::diagonal(sigmas)?,
-            None => GaussianNoise::isotropic(c.sigma_act.unwrap_or(f64::NAN))?,
+        let noise = match noise {
+            Some(noise) => noise,
+            None => GaussianNoise::isotropic(c.sigma_act.ok_or_else(|| {
+                Error::Config(format!(
+                    "setting `sigma_act` is not set, and the {} task brings no noise of its own",
+                    c.experiment
+                ))
+            })?)?,
         };
         let learner = c.learner()?;
         let params = BabblingParams::new(c.rollouts, c.sigma_task())
@@ -136,9 +92,10 @@ impl Experiment {
         })
     }
 
-    /// The experiment with the paper's settings (see [`Config::preset`]).
-    pub fn paper(kind: ExperimentKind) -> Result<Experiment> {
-        Experiment::new(Config::preset(kind).resolve()?)
+    /// The experiment of the task named `task` with its preset (the paper's settings for the
+    /// paper's tasks, see [`Config::preset`]).
+    pub fn paper(task: &str) -> Result<Experiment> {
+        Experiment::new(Config::preset(task)?.resolve()?)
     }
 
     /// The settings it was built from.
@@ -241,10 +198,5 @@ impl Experiment {
 
 /// Just the plant of `config` (for queries: the test sets are not needed).
 pub fn plant_of(config: &Config) -> Result<Arc<dyn Plant>> {
-    Ok(match config.experiment {
-        ExperimentKind::PlanarArm => Arc::new(PlanarArm::paper(config.dof.unwrap_or(10))?),
-        ExperimentKind::ArmHeight => Arc::new(ArmHeight::new()),
-        ExperimentKind::ViaPoints => Arc::new(via_task(&config.via.clone().unwrap_or_default())?),
-        ExperimentKind::BinPicking => Arc::new(bin_task()?),
-    })
+    config.task()?.plant(&config.task)
 }

@@ -1,4 +1,4 @@
-//! The paper's experiments as library values, and everything a run writes: the typed, checked
+//! Experiments as library values, and everything a run writes: the typed, checked
 //! [`Config`] with the paper's presets, the assembled [`Experiment`], the run folder with its
 //! observers ([`run::run`]), trials and their aggregation, the scaling study, and saved skills.
 //!
@@ -12,10 +12,9 @@ pub mod reproduce;
 pub mod run;
 pub mod scaling;
 pub mod skill;
-pub mod tasks;
 pub mod trials;
 
-pub use config::{BinSettings, Config, ExperimentKind, HeightStart, MAX_DOF, ViaSettings};
+pub use config::{Config, MAX_DOF};
 pub use experiment::Experiment;
 pub use run::{Assembled, RunMonitor, RunOptions, RunSettings, Schedule, Summary, run, run_with};
 pub use skill::Skill;

@@ -9,15 +9,15 @@
 //! Like every study of this crate it resumes: finished studies are kept, the unfinished one
 //! continues from its trials' checkpoints.
 
-use super::config::{Config, ExperimentKind, HeightStart};
+use super::config::Config;
 use super::files::{claim, read_json, write_json};
 use super::run::RunMonitor;
 use super::scaling::{self, LinearFit, ScalingPlan, Threshold};
-use super::tasks::{ViaSettings, via_task};
 use super::trials::{self, Aggregate, Spread, TrialsOptions, TrialsPlan};
 use crate::error::{Error, Result};
 use crate::learners::LearnerKind;
 use crate::tasks::lasa;
+use crate::tasks::via_points::{ViaSettings, via_task};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -80,13 +80,16 @@ impl Study {
     pub fn settings(&self) -> Result<String> {
         let plans = self.plans();
         let c = plans[0].runs[0].config()?;
-        let noise = match (&c.bin, &self.work) {
-            (Some(b), _) => format!(
-                "noise {}·std(ω) on the weights and {} rad on the goal",
-                b.weight_noise, b.goal_noise
-            ),
-            (None, Work::Scaling(_)) => "σ_act = 0.2·√(10/N) rad".into(),
-            (None, _) => format!("σ_act = {:.4} rad", c.sigma_act.unwrap_or(f64::NAN)),
+        let bin_noise = (
+            c.task_setting("bin.weight_noise"),
+            c.task_setting("bin.goal_noise"),
+        );
+        let noise = match (bin_noise, &self.work) {
+            ((Some(w), Some(g)), _) => {
+                format!("noise {w}·std(ω) on the weights and {g} rad on the goal")
+            }
+            (_, Work::Scaling(_)) => "σ_act = 0.2·√(10/N) rad".into(),
+            (_, _) => format!("σ_act = {:.4} rad", c.sigma_act.unwrap_or(f64::NAN)),
         };
         let mut learners: Vec<String> = Vec::new();
         for p in &plans {
@@ -169,7 +172,7 @@ impl ReproducePlan {
                 ..config
             }
             .resolve()?;
-            let command = trials_command(&config, n, id);
+            let command = trials_command(&config, n, id)?;
             Ok::<Study, Error>(Study {
                 id: id.into(),
                 title: title.into(),
@@ -180,19 +183,13 @@ impl ReproducePlan {
         };
 
         // Sect. 4.1: the paper shows one run of 17 episodes; 10 trials give its spread.
-        for (id, start, title, fig) in [
-            (HEIGHT_UP, HeightStart::ElbowUp, "elbow-up", "Fig. 3"),
-            (
-                HEIGHT_NS,
-                HeightStart::NearSingular,
-                "near-singular",
-                "Fig. 4",
-            ),
+        for (id, start, fig) in [
+            (HEIGHT_UP, "elbow-up", "Fig. 3"),
+            (HEIGHT_NS, "near-singular", "Fig. 4"),
         ] {
-            let config = Config {
-                start: Some(start),
-                ..Config::preset(ExperimentKind::ArmHeight)
-            };
+            let title = start;
+            let mut config = Config::preset("arm-height")?;
+            config.set_task_setting("start", toml::Value::String(start.into()))?;
             studies.push(trials_study(
                 id,
                 &format!("Height task, {title} start"),
@@ -204,7 +201,7 @@ impl ReproducePlan {
 
         // Sects. 4.2-4.3: the scaling study; its 10-joint trials are those of Figs. 5/6 (the
         // same settings as `trials planar-arm --episodes 2000`, a test checks it).
-        let mut base = Config::preset(ExperimentKind::PlanarArm);
+        let mut base = Config::preset("planar-arm")?;
         base.episodes = if quick { 200 } else { SCALING_EPISODES };
         let dofs: &[usize] = if quick {
             &[10, 20]
@@ -237,12 +234,15 @@ impl ReproducePlan {
             }
         };
         for (shape, title, _) in VIA_SHAPES {
-            let mut config = Config::preset(ExperimentKind::ViaPoints);
+            let mut config = Config::preset("via-points")?;
             via_episodes(&mut config);
-            config.via = Some(ViaSettings {
-                shape: shape.into(),
-                ..ViaSettings::default()
-            });
+            set_via(
+                &mut config,
+                ViaSettings {
+                    shape: shape.into(),
+                    ..ViaSettings::default()
+                },
+            )?;
             studies.push(trials_study(
                 &format!("via-{shape}"),
                 &format!("Via points, built-in {title} shape"),
@@ -259,9 +259,9 @@ impl ReproducePlan {
                 skipped.push((id, format!("no LASA data ({shape}.mat)")));
                 continue;
             };
-            let mut config = Config::preset(ExperimentKind::ViaPoints);
+            let mut config = Config::preset("via-points")?;
             via_episodes(&mut config);
-            config.via = Some(lasa_settings(dir, shape, mirror));
+            set_via(&mut config, lasa_settings(dir, shape, mirror))?;
             let mirrored = if mirror { ", mirrored" } else { "" };
             studies.push(trials_study(
                 &id,
@@ -273,7 +273,7 @@ impl ReproducePlan {
         }
 
         // Sect. 5.3: the paper's 3 trials.
-        let mut config = Config::preset(ExperimentKind::BinPicking);
+        let mut config = Config::preset("bin-picking")?;
         if quick {
             config.episodes = 200;
         }
@@ -295,10 +295,10 @@ impl ReproducePlan {
                 };
                 let mut plans = Vec::new();
                 for shape in shapes {
-                    let mut config = Config::preset(ExperimentKind::ViaPoints);
+                    let mut config = Config::preset("via-points")?;
                     via_episodes(&mut config);
                     config.eval_every = config.episodes;
-                    config.via = Some(lasa_settings(dir, shape, false));
+                    set_via(&mut config, lasa_settings(dir, shape, false))?;
                     config.learner = LearnerKind::Elm;
                     let config = config.resolve()?;
                     plans.push(TrialsPlan::new(
@@ -338,6 +338,24 @@ impl ReproducePlan {
 /// The scaling study's budget: Fig. 7's abscissa ends at 2000 episodes.
 const SCALING_EPISODES: u64 = 2000;
 
+/// Sets the `[via]` table of a via-points study.
+fn set_via(config: &mut Config, via: ViaSettings) -> Result<()> {
+    let value = toml::Value::try_from(via).map_err(|e| Error::Config(e.to_string()))?;
+    config.set_task_setting("via", value)
+}
+
+/// The `[via]` settings of a via-points study, if it is one.
+fn via_of(config: &Config) -> Result<Option<ViaSettings>> {
+    config
+        .task_setting("via")
+        .map(|v| {
+            v.clone()
+                .try_into()
+                .map_err(|e| Error::Config(format!("the `[via]` settings: {e}")))
+        })
+        .transpose()
+}
+
 fn lasa_settings(dir: &Path, shape: &str, mirror: bool) -> ViaSettings {
     ViaSettings {
         lasa_dir: Some(dir.to_path_buf()),
@@ -348,10 +366,10 @@ fn lasa_settings(dir: &Path, shape: &str, mirror: bool) -> ViaSettings {
 }
 
 /// The `trials` command with the flags that give `config` from its preset.
-fn trials_command(config: &Config, trials: usize, id: &str) -> String {
-    let kind = config.experiment;
+fn trials_command(config: &Config, trials: usize, id: &str) -> Result<String> {
+    let kind = &config.experiment;
     let mut flags = String::new();
-    if let Some(via) = &config.via {
+    if let Some(via) = via_of(config)? {
         match &via.lasa_shape {
             Some(s) => {
                 flags.push_str(&format!(" --lasa-dir LASA --lasa-shape {s}"));
@@ -362,21 +380,22 @@ fn trials_command(config: &Config, trials: usize, id: &str) -> String {
             None => flags.push_str(&format!(" --shape {}", via.shape)),
         }
     }
-    let preset = Config::preset(kind);
+    let preset = Config::preset(kind)?;
     if config.learner != preset.learner {
         flags.push_str(&format!(" --learner {}", config.learner.name()));
     }
     if config.episodes != preset.episodes {
         flags.push_str(&format!(" --episodes {}", config.episodes));
     }
-    if config.start.is_some() && config.start != preset.start {
+    if config.task_setting("start").is_some()
+        && config.task_setting("start") != preset.task_setting("start")
+    {
         // No flag sets the start: the study's own settings file does.
         flags.push_str(&format!(" --config OUT/{id}/settings.toml"));
     }
-    format!(
-        "skill-babbling trials {} --trials {trials}{flags} --out OUT/{id}",
-        kind.name()
-    )
+    Ok(format!(
+        "skill-babbling trials {kind} --trials {trials}{flags} --out OUT/{id}"
+    ))
 }
 
 /// How to run the suite.
@@ -974,7 +993,12 @@ fn lasa_rows(plan: &ReproducePlan) -> Result<Vec<LasaRow>> {
     let mut rows = Vec::new();
     for p in study.plans() {
         let config = p.runs[0].config()?;
-        let via = config.via.as_ref().expect("a via-points study");
+        let Some(via) = via_of(&config)? else {
+            return Err(Error::Config(format!(
+                "the study in {} is not of via points",
+                p.out.display()
+            )));
+        };
         let agg = aggregate_in(&p.out)?;
         let set = first_set(&agg);
         let value = |m: Measured| match m {
@@ -983,7 +1007,7 @@ fn lasa_rows(plan: &ReproducePlan) -> Result<Vec<LasaRow>> {
         };
         rows.push(LasaRow {
             shape: via.lasa_shape.clone().unwrap_or_default(),
-            via_points: via_task(via)?.via_points().len(),
+            via_points: via_task(&via)?.via_points().len(),
             start_cm: value(at(&agg, Some(0), &format!("{set}.mean"), 100.0)),
             final_cm: value(at(&agg, None, &format!("{set}.mean"), 100.0)),
             episodes: config.episodes,
@@ -1092,7 +1116,7 @@ mod tests {
             let alone = Config {
                 learner: l,
                 episodes: SCALING_EPISODES,
-                ..Config::preset(ExperimentKind::PlanarArm)
+                ..Config::preset("planar-arm").unwrap()
             }
             .resolve()
             .unwrap();

@@ -1,7 +1,7 @@
 //! A run folder: one experiment run (or resumed) with its settings, episode log, checkpoints,
 //! snapshots, summary and saved skill, each written by its own observer.
 
-use super::config::{Config, ExperimentKind};
+use super::config::Config;
 use super::experiment::Experiment;
 use super::files::{claim, create_dir, read_json, write_atomic, write_json};
 use super::skill::Skill;
@@ -191,7 +191,7 @@ pub struct Assembled {
 
 impl RunSettings for Config {
     fn name(&self) -> String {
-        self.experiment.name().into()
+        self.experiment.clone()
     }
     fn seed(&self) -> u64 {
         self.seed
@@ -216,7 +216,7 @@ impl RunSettings for Config {
         check_memory(self, monitor)
     }
     fn save_skill(&self, babbler: &Babbler, path: &Path) -> Result<()> {
-        Skill::new(self, babbler.model().clone(), babbler.workspace().clone()).save(path)
+        Skill::of_babbler(babbler, Some(self)).save(path)
     }
 }
 
@@ -414,18 +414,20 @@ pub fn memory_estimate(config: &Config) -> MemoryEstimate {
     // Bytes per stored number: the model, the state in a checkpoint, the checkpoint's text.
     const PER_NUMBER: u64 = 8 + 8 + 20;
     // Action dimension N, outcome dimension M, and the radius and dimension of a ball that
-    // holds every outcome, where known. The via-point and bin-picking actions are DMP weights
-    // (about 100 numbers); the via-point outcomes, 2 per via point, have no known region.
-    let (n, m, region): (u64, u64, Option<(f64, i32)>) = match config.experiment {
-        ExperimentKind::PlanarArm => (config.dof.unwrap_or(10) as u64, 2, Some((1.0, 2))),
-        ExperimentKind::ArmHeight => (2, 1, Some((1.0, 1))),
-        ExperimentKind::ViaPoints => {
-            let points = config.via.as_ref().and_then(|v| v.count).unwrap_or(3) as u64;
-            (100, 2 * points, None)
-        }
-        // The tool point lies within shoulder-to-flange plus tool of the shoulder (0.9 m).
-        ExperimentKind::BinPicking => (100, 3, Some((1.0, 3))),
-    };
+    // holds every outcome, where the task knows them.
+    let sizes = config
+        .task()
+        .and_then(|t| t.sizes(&config.task))
+        .unwrap_or(crate::tasks::Sizes {
+            action_dim: 100,
+            outcome_dim: 3,
+            outcome_ball: None,
+        });
+    let (n, m, region) = (
+        sizes.action_dim as u64,
+        sizes.outcome_dim as u64,
+        sizes.outcome_ball,
+    );
     let elm = || {
         let h = config.elm.hidden as u64;
         PER_NUMBER * h * h + 3 * 8 * h * n
@@ -859,7 +861,7 @@ mod tests {
 
     #[test]
     fn memory_estimate_counts_p_its_copies_and_the_read_out() {
-        let mut c = Config::preset(ExperimentKind::PlanarArm);
+        let mut c = Config::preset("planar-arm").unwrap();
         c.learner = crate::learners::LearnerKind::Elm;
         let elm = 36 * 250 * 250 + 24 * 250 * 10;
         assert_eq!(
@@ -890,7 +892,8 @@ mod tests {
         assert_eq!(e.at_most, (per_centre as f64 * 441.0) as u64);
         // A tiny radius: one centre per sample, 20 million samples of a 1000-joint arm.
         llm.llm.radius = 1e-6;
-        llm.dof = Some(1000);
+        llm.set_task_setting("dof", toml::Value::Integer(1000))
+            .unwrap();
         llm.episodes = 2_000_000;
         let e = memory_estimate(&llm);
         assert_eq!(e.at_most, 36 * (2 + 2000 + 1000) * 20_000_001);

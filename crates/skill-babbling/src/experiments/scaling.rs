@@ -157,12 +157,14 @@ impl ScalingPlan {
         let mut groups = Vec::new();
         for &learner in learners {
             for &dof in dofs {
-                let config = Config {
+                // The study varies the task's `dof` setting: any task that has one (the
+                // planar arm of Sect. 4.3) can be scaled.
+                let mut config = Config {
                     learner,
-                    dof: Some(dof),
                     ..base.clone()
-                }
-                .resolve()?;
+                };
+                config.set_task_setting("dof", toml::Value::Integer(dof as i64))?;
+                let config = config.resolve()?;
                 let dir = out.join(learner.name()).join(format!("dof{dof}"));
                 groups.push(ScalingGroup {
                     learner,

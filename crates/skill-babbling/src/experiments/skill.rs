@@ -1,28 +1,81 @@
 //! The saved skill (`skill.json`): the learned inverse and workspace models with the settings
-//! they were learned with, and queries on it.
+//! they were learned with, and queries on it. One format for every babbler: a run of a
+//! registered task (its settings, so the plant can be rebuilt and queries executed), and a
+//! babbler on a plant of its own, built by hand in Rust or from Python (its babbling settings
+//! and action bounds; queries then predict but cannot execute).
 
-use super::config::{Config, ExperimentKind};
+use super::config::Config;
 use super::experiment::plant_of;
 use super::files::{read_json, write_json};
-use super::tasks::{bin_task, via_task};
-use crate::core::{InverseModel, Prototypes, Rows, WorkspaceModel, predict_clipped};
+use crate::core::SkillBabbler;
+use crate::core::predict_clipped;
+use crate::core::{ActionBounds, InverseModel, Plant, Prototypes, Rows, WorkspaceModel};
 use crate::error::{Error, Result};
 use crate::evaluation::metrics::{execute, outcome_error};
 use crate::learners::AnyModel;
-use crate::tasks::bin_picking::kuka;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+use std::sync::Arc;
 
 const FORMAT: &str = "skill-babbling/skill";
-const VERSION: u32 = 1;
+/// Version 2 adds the babbler's own settings and makes the task's optional; version 1 files
+/// (a task's settings, the models) still load.
+const VERSION: u32 = 2;
+
+/// The settings of the babbler that learned a skill: enough to describe it and to clip its
+/// actions without a task.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BabblerSettings {
+    /// R, rollouts per episode.
+    pub rollouts: usize,
+    /// σ_tsk, the targets' spread around the seed, outcome unit.
+    pub sigma_task: f64,
+    /// γ, the workspace model's radius, outcome unit.
+    pub gamma: f64,
+    /// The action bounds the babbler clipped to (length N each), where it had them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bounds: Option<ActionBounds>,
+    /// Episodes babbled.
+    pub episodes: u64,
+    /// The learner's name (`elm`, `llm`, `hybrid`).
+    pub learner: String,
+    /// Settings of the binding that built the babbler (Python's constructor arguments), as
+    /// it wrote them; the library keeps them unread.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub binding: Option<serde_json::Value>,
+}
+
+impl BabblerSettings {
+    /// The settings of `babbler`, whose model is `model`.
+    fn of<G: InverseModel>(
+        babbler: &SkillBabbler<G, Prototypes>,
+        model: &AnyModel,
+    ) -> BabblerSettings {
+        BabblerSettings {
+            rollouts: babbler.params().rollouts,
+            sigma_task: babbler.params().sigma_task,
+            gamma: babbler.workspace().radius(),
+            bounds: babbler.bounds().cloned(),
+            episodes: babbler.episode(),
+            learner: model.kind().name().into(),
+            binding: None,
+        }
+    }
+}
 
 /// A learned skill as saved after a run.
 #[derive(Serialize, Deserialize)]
 pub struct Skill {
     format: String,
     version: u32,
-    /// The settings of the run that learned it.
-    pub settings: Config,
+    /// The settings of the run that learned it, where it ran on a registered task; `None` for
+    /// a babbler on a plant of its own.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub settings: Option<Config>,
+    /// The babbler's own settings (`None` in version-1 files).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub babbler: Option<BabblerSettings>,
     /// The inverse model `g`.
     pub model: AnyModel,
     /// The explored workspace.
@@ -36,10 +89,11 @@ pub struct Answer {
     pub target: Vec<f64>,
     /// `g(target)`, clipped to the plant's action bounds (the action that would be executed).
     pub action: Vec<f64>,
-    /// What that action reaches on the plant.
-    pub reached: Vec<f64>,
-    /// Distance between target and reached outcome.
-    pub error: f64,
+    /// What that action reaches on the plant; `None` for a skill without a task (its plant is
+    /// the user's).
+    pub reached: Option<Vec<f64>>,
+    /// Distance between target and reached outcome (`None` without a task).
+    pub error: Option<f64>,
     /// Whether the target lies inside the explored workspace.
     pub inside_workspace: bool,
     /// Distance from the target to the nearest prototype.
@@ -47,35 +101,91 @@ pub struct Answer {
     /// Radius γ of the workspace model's spheres.
     pub gamma: f64,
     /// Whether the motion kept the plant's constraints (bin picking: no collision and inside the
-    /// joint ranges at every step).
-    pub feasible: bool,
-}
-
-/// The answer to `query --posture` (bin picking).
-#[derive(Clone, Debug, Serialize)]
-pub struct PostureAnswer {
-    /// The joint angles, radians.
-    pub posture: Vec<f64>,
-    /// The tool point there, metres.
-    pub tool_point: Vec<f64>,
-    /// Smallest distance of the robot's capsules to the cell (negative: penetration), metres.
-    pub clearance: f64,
-    /// Whether the posture is free of collisions.
-    pub collision_free: bool,
-    /// Whether the tool point lies inside the bin.
-    pub in_bin: bool,
+    /// joint ranges at every step); `None` without a task.
+    pub feasible: Option<bool>,
 }
 
 impl Skill {
-    /// Packs learned models with their settings.
+    /// Packs learned models with the settings of the task's run that learned them.
     pub fn new(settings: &Config, model: AnyModel, workspace: Prototypes) -> Skill {
         Skill {
             format: FORMAT.into(),
             version: VERSION,
-            settings: settings.clone(),
+            settings: Some(settings.clone()),
+            babbler: None,
             model,
             workspace,
         }
+    }
+
+    /// The skill of `babbler` (with any of the library's learners), learned on the
+    /// registered task of `settings` (a run) or, with `None`, on a plant of the user's own.
+    ///
+    /// ```
+    /// use skill_babbling::core::{
+    ///     BabblingParams, Check, Demonstration, GaussianNoise, Prototypes, SkillBabbler,
+    /// };
+    /// use skill_babbling::experiments::Skill;
+    /// use skill_babbling::learners::ElmParams;
+    ///
+    /// let arm = |q: &[f64]| vec![q[0].cos() + (q[0] + q[1]).cos(), q[0].sin() + (q[0] + q[1]).sin()];
+    /// let babbler = SkillBabbler::builder(
+    ///     BabblingParams::new(10, 0.075).check()?,
+    ///     ElmParams::default().check()?,
+    ///     Prototypes::new(2, 0.1)?,
+    ///     GaussianNoise::isotropic(0.1)?,
+    /// )
+    /// .start(Demonstration::new(vec![0.5, 1.0], arm(&[0.5, 1.0])))?;
+    /// let path = std::env::temp_dir().join(format!("doc-skill-{}.json", std::process::id()));
+    /// Skill::of_babbler(&babbler, None).save(&path)?;
+    /// let skill = Skill::load(&path)?;
+    /// assert_eq!(skill.task_name(), None);
+    /// assert!(skill.query(&[1.0, 1.0])?.reached.is_none()); // no plant to execute on
+    /// # std::fs::remove_file(&path).ok();
+    /// # Ok::<(), skill_babbling::Error>(())
+    /// ```
+    pub fn of_babbler<G: InverseModel + Clone + Into<AnyModel>>(
+        babbler: &SkillBabbler<G, Prototypes>,
+        settings: Option<&Config>,
+    ) -> Skill {
+        let model: AnyModel = babbler.model().clone().into();
+        Skill {
+            format: FORMAT.into(),
+            version: VERSION,
+            settings: settings.cloned(),
+            babbler: Some(BabblerSettings::of(babbler, &model)),
+            model,
+            workspace: babbler.workspace().clone(),
+        }
+    }
+
+    /// The task's settings, or an error saying that `what` needs a task.
+    fn task_settings(&self, what: &str) -> Result<&Config> {
+        self.settings.as_ref().ok_or_else(|| {
+            Error::Config(format!(
+                "{what} needs a skill learned on a registered task; this one was babbled on a \
+                 plant of its own"
+            ))
+        })
+    }
+
+    /// The registered task's plant, where the skill has a task.
+    pub fn plant(&self) -> Result<Option<Arc<dyn Plant>>> {
+        self.settings.as_ref().map(plant_of).transpose()
+    }
+
+    /// The action bounds that its actions are clipped to: the task's plant's, or the
+    /// babbler's own.
+    pub fn bounds(&self) -> Result<Option<ActionBounds>> {
+        Ok(match self.plant()? {
+            Some(p) => p.action_bounds().cloned(),
+            None => self.babbler.as_ref().and_then(|b| b.bounds.clone()),
+        })
+    }
+
+    /// The task's name, or `None` for a skill of a plant of its own.
+    pub fn task_name(&self) -> Option<&str> {
+        self.settings.as_ref().map(|c| c.experiment.as_str())
     }
 
     /// Writes the skill to `path` (atomically).
@@ -99,14 +209,21 @@ impl Skill {
             )));
         }
         let skill: Skill = read_json(&path, "skill file")?;
-        if skill.format != FORMAT || skill.version != VERSION {
+        if skill.format != FORMAT || !(1..=VERSION).contains(&skill.version) {
             return Err(Error::file(
                 &path,
                 "skill file",
                 format!(
-                    "a `{}` v{} file, expected `{FORMAT}` v{VERSION}",
+                    "a `{}` v{} file, expected `{FORMAT}` v1 to v{VERSION}",
                     skill.format, skill.version
                 ),
+            ));
+        }
+        if skill.settings.is_none() && skill.babbler.is_none() {
+            return Err(Error::file(
+                &path,
+                "skill file",
+                "it holds neither a task's settings nor a babbler's",
             ));
         }
         let corrupt = |e: Error| Error::file(&path, "skill file", format!("it is corrupt: {e}"));
@@ -118,16 +235,24 @@ impl Skill {
             )));
         }
         let (m, n) = (skill.model.input_dim(), skill.model.output_dim());
-        let plant = plant_of(&skill.settings).map_err(|e| {
+        let plant = skill.plant().map_err(|e| {
             Error::file(
                 &path,
                 "skill file",
-                format!("its settings describe no valid task: {e}"),
+                format!("it is corrupt: its settings describe no valid task: {e}"),
             )
         })?;
-        if plant.outcome_dim() != m || plant.action_dim() != n || skill.workspace.dim() != m {
+        if let Some(plant) = plant
+            && (plant.outcome_dim() != m || plant.action_dim() != n)
+        {
             return Err(corrupt(Error::IncompatibleState(
                 "its models do not fit its task".into(),
+            )));
+        }
+        let bounds = skill.babbler.as_ref().and_then(|b| b.bounds.as_ref());
+        if skill.workspace.dim() != m || bounds.is_some_and(|b| b.dim() != n) {
+            return Err(corrupt(Error::IncompatibleState(
+                "its models, workspace and action bounds do not fit together".into(),
             )));
         }
         Ok(skill)
@@ -136,8 +261,7 @@ impl Skill {
     /// The actions for every row of `targets` (K × M): `g(x)` clipped to the plant's bounds,
     /// K × N.
     pub fn predict(&self, targets: &Rows) -> Result<Rows> {
-        let plant = plant_of(&self.settings)?;
-        predict_clipped(&self.model, plant.action_bounds(), targets)
+        predict_clipped(&self.model, self.bounds()?.as_ref(), targets)
     }
 
     /// For every row of `targets` (K × M), whether it lies inside the explored workspace
@@ -160,19 +284,32 @@ impl Skill {
             return Err(Error::Config(format!(
                 "the target has {} value(s), but this {} skill takes {m} (comma-separated)",
                 target.len(),
-                self.settings.experiment.name()
+                self.task_name().unwrap_or("user plant's")
             )));
         }
         if let Some(v) = target.iter().find(|v| !v.is_finite()) {
             return Err(Error::setting("target", v, "finite numbers only"));
         }
-        let plant = plant_of(&self.settings)?;
-        let mut action = vec![0.0; plant.action_dim()];
-        let rollout = execute(&*plant, &self.model, target, &mut action);
-        let (reached, feasible) = (rollout.outcome, rollout.feasible);
-        // The same error as the evaluation: per via point (16) for via-point skills, else (8).
-        let point_dim = self.point_dim()?;
-        let error = outcome_error(&reached, target, point_dim);
+        let (action, reached, error, feasible) = match self.plant()? {
+            Some(plant) => {
+                let mut action = vec![0.0; plant.action_dim()];
+                let rollout = execute(&*plant, &self.model, target, &mut action);
+                // The same error as the evaluation: per point (16) where the task's outcome
+                // stacks points, else over the whole outcome (8).
+                let error = outcome_error(&rollout.outcome, target, self.point_dim()?);
+                (
+                    action,
+                    Some(rollout.outcome),
+                    Some(error),
+                    Some(rollout.feasible),
+                )
+            }
+            None => {
+                let t = Rows::new(m, target.to_vec())?;
+                let y = self.predict(&t)?;
+                (y.row(0).to_vec(), None, None, None)
+            }
+        };
         Ok(Answer {
             target: target.to_vec(),
             action,
@@ -188,34 +325,20 @@ impl Skill {
     /// The point dimension of the skill's test sets: the error of a via-point skill is per via
     /// point (16), that of the others over the whole outcome (8).
     fn point_dim(&self) -> Result<Option<usize>> {
-        Ok(match self.settings.experiment {
-            ExperimentKind::ViaPoints => {
-                let via = self.settings.via.clone().unwrap_or_default();
-                via_task(&via)?.test_set().point_dim
-            }
-            _ => None,
-        })
+        let c = self.task_settings("the reaching error")?;
+        c.task()?.point_dim(&c.task)
     }
 
-    /// Where the bin-picking robot's tool is at posture `q`, and whether it collides. A joint
-    /// vector of the wrong length, non-finite or outside the joint ranges is an error.
-    pub fn posture(&self, q: &[f64]) -> Result<PostureAnswer> {
-        if self.settings.experiment != ExperimentKind::BinPicking {
-            return Err(Error::Config(format!(
-                "a posture query applies to bin-picking skills; this is a {} skill (query a target)",
-                self.settings.experiment.name()
-            )));
-        }
-        kuka::check_posture(q)?;
-        let task = bin_task()?;
-        let frames = task.robot().frames(q)?;
-        let tool = frames[frames.len() - 1];
-        Ok(PostureAnswer {
-            posture: q.to_vec(),
-            tool_point: tool.to_vec(),
-            clearance: task.cell().clearance(&frames),
-            collision_free: !task.cell().collides(&frames),
-            in_bin: task.cell().in_bin(tool),
+    /// What the skill's plant does at action `q` itself (for the bin-picking robot: where its
+    /// tool is at posture `q` and whether it collides), as the task describes it. A task
+    /// without such a query, or a `q` the task refuses, is an error.
+    pub fn posture(&self, q: &[f64]) -> Result<crate::tasks::PostureReport> {
+        let c = self.task_settings("a posture query")?;
+        c.task()?.posture(&c.task, q).unwrap_or_else(|| {
+            Err(Error::Config(format!(
+                "a posture query does not apply to {} skills (query a target)",
+                c.experiment
+            )))
         })
     }
 }

@@ -1,7 +1,7 @@
 //! `skill-babbling trials`: independent runs of one experiment, in parallel, with their
 //! statistics (median and quartiles over trials) per evaluation point.
 
-use super::config::{Config, ExperimentKind};
+use super::config::Config;
 use super::files::{FolderLock, claim, read_json, write_atomic, write_json};
 use super::run::{self, RunMonitor, RunOptions};
 use crate::core::Valid;
@@ -337,23 +337,25 @@ pub fn run_trials_by_learner(
     Ok(out)
 }
 
-/// The experiment of the run or trials folder `dir`, from its `settings.toml`.
-pub fn experiment_in(dir: &Path) -> Result<ExperimentKind> {
+/// The task's name of the run or trials folder `dir`, from its `settings.toml` (a registered
+/// task).
+pub fn experiment_in(dir: &Path) -> Result<String> {
     let path = dir.join("settings.toml");
     let text = std::fs::read_to_string(&path).map_err(|e| Error::io("cannot read", &path, e))?;
     kind_of_settings(&path, &text)
 }
 
-fn kind_of_settings(path: &Path, text: &str) -> Result<ExperimentKind> {
-    toml::from_str::<toml::Table>(text)
+fn kind_of_settings(path: &Path, text: &str) -> Result<String> {
+    let name = toml::from_str::<toml::Table>(text)
         .ok()
         .and_then(|t| {
             t.get("experiment")
                 .and_then(|e| e.as_str())
                 .map(String::from)
         })
-        .ok_or_else(|| Error::file(path, "settings file", "it names no `experiment`"))?
-        .parse()
+        .ok_or_else(|| Error::file(path, "settings file", "it names no `experiment`"))?;
+    crate::tasks::registry().get(&name)?;
+    Ok(name)
 }
 
 /// The settings saved in the run folder `dir` by an earlier run, for a resume, with the episode
@@ -369,7 +371,8 @@ pub fn resume_settings(dir: &Path, episodes: Option<u64>) -> Result<Valid<Config
 /// set to `episodes` if given.
 fn config_of_settings(path: &Path, text: &str, episodes: Option<u64>) -> Result<Valid<Config>> {
     let kind = kind_of_settings(path, text)?;
-    let mut c = Config::from_toml(kind, text).map_err(|e| Error::file(path, "settings file", e))?;
+    let mut c =
+        Config::from_toml(&kind, text).map_err(|e| Error::file(path, "settings file", e))?;
     if let Some(e) = episodes {
         c.episodes = e;
     }

@@ -2,7 +2,8 @@
 //! skill work the same with each, and a binding can hold one concrete babbler type.
 
 use crate::core::{
-    BabbleRng, Check, InverseModel, Learner, Prototypes, Samples, SkillBabbler, Valid,
+    BabbleRng, Check, Demonstration, InverseModel, Learner, Prototypes, Samples, SkillBabbler,
+    Valid,
 };
 use crate::error::{Error, Result};
 use crate::learners::{Elm, ElmParams, Hybrid, HybridLearner, HybridParams, Llm, LlmParams};
@@ -144,11 +145,11 @@ impl From<HybridLearner> for AnyLearner {
 
 impl Learner for AnyLearner {
     type Model = AnyModel;
-    fn init(&self, x_ini: &[f64], y_ini: &[f64], rng: &mut BabbleRng) -> Result<AnyModel> {
+    fn init(&self, demo: &Demonstration, rng: &mut BabbleRng) -> Result<AnyModel> {
         Ok(match self {
-            AnyLearner::Elm(p) => AnyModel::Elm(p.init(x_ini, y_ini, rng)?),
-            AnyLearner::Llm(p) => AnyModel::Llm(p.init(x_ini, y_ini, rng)?),
-            AnyLearner::Hybrid(p) => AnyModel::Hybrid(p.init(x_ini, y_ini, rng)?),
+            AnyLearner::Elm(p) => AnyModel::Elm(p.init(demo, rng)?),
+            AnyLearner::Llm(p) => AnyModel::Llm(p.init(demo, rng)?),
+            AnyLearner::Hybrid(p) => AnyModel::Hybrid(p.init(demo, rng)?),
         })
     }
 }
@@ -181,6 +182,24 @@ impl AnyModel {
             AnyModel::Llm(_) => LearnerKind::Llm,
             AnyModel::Hybrid(_) => LearnerKind::Hybrid,
         }
+    }
+}
+
+impl From<Elm> for AnyModel {
+    fn from(m: Elm) -> AnyModel {
+        AnyModel::Elm(m)
+    }
+}
+
+impl From<Llm> for AnyModel {
+    fn from(m: Llm) -> AnyModel {
+        AnyModel::Llm(m)
+    }
+}
+
+impl From<Hybrid> for AnyModel {
+    fn from(m: Hybrid) -> AnyModel {
+        AnyModel::Hybrid(m)
     }
 }
 

@@ -21,7 +21,7 @@
 //! removes it locally, as the LLM does. docs/design.md §2 has the measurements behind the
 //! choice.
 
-use crate::core::{BabbleRng, Check, InverseModel, Learner, Samples, Valid};
+use crate::core::{BabbleRng, Check, Demonstration, InverseModel, Learner, Samples, Valid};
 use crate::error::{Error, Result, check};
 use crate::learners::{Elm, ElmParams, Llm, LlmParams, RlsRule};
 use serde::{Deserialize, Serialize};
@@ -106,7 +106,8 @@ impl Learner for HybridLearner {
     type Model = Hybrid;
 
     /// Draws the ELM's hidden layer from `rng`, as the ELM does; the residual draws nothing.
-    fn init(&self, x_ini: &[f64], y_ini: &[f64], rng: &mut BabbleRng) -> Result<Hybrid> {
+    fn init(&self, demo: &Demonstration, rng: &mut BabbleRng) -> Result<Hybrid> {
+        let (x_ini, y_ini) = (&demo.outcome[..], &demo.action[..]);
         let elm = Elm::new(self.elm.clone(), x_ini, y_ini, rng)?;
         let residual = Llm::with_cutoff(
             self.residual.residual().check()?,
@@ -311,7 +312,12 @@ mod tests {
     #[test]
     fn global_part_is_the_elm_and_the_sum_is_the_prediction() {
         let l = learner(60);
-        let mut hybrid = l.init(&X1, &Y1, &mut BabbleRng::seed_from_u64(5)).unwrap();
+        let mut hybrid = l
+            .init(
+                &Demonstration::new(Y1.to_vec(), X1.to_vec()),
+                &mut BabbleRng::seed_from_u64(5),
+            )
+            .unwrap();
         let mut elm = Elm::new(l.elm.clone(), &X1, &Y1, &mut BabbleRng::seed_from_u64(5)).unwrap();
         // The residual starts at zero: the untrained hybrid is the ELM.
         for x in [[0.1, -0.2], [0.4, 0.3], [-2.0, 1.0]] {
@@ -373,7 +379,12 @@ mod tests {
     fn residual_lowers_the_error_of_a_small_elm() {
         // 20 hidden neurons cannot represent the map; the residual takes up what they leave.
         let l = learner(20);
-        let mut hybrid = l.init(&X1, &Y1, &mut BabbleRng::seed_from_u64(2)).unwrap();
+        let mut hybrid = l
+            .init(
+                &Demonstration::new(Y1.to_vec(), X1.to_vec()),
+                &mut BabbleRng::seed_from_u64(2),
+            )
+            .unwrap();
         for b in &batches(3, 400) {
             hybrid.learn(b);
         }
@@ -403,7 +414,12 @@ mod tests {
                 .unwrap(),
                 ..learner(60)
             };
-            let mut hybrid = l.init(&X1, &Y1, &mut BabbleRng::seed_from_u64(8)).unwrap();
+            let mut hybrid = l
+                .init(
+                    &Demonstration::new(Y1.to_vec(), X1.to_vec()),
+                    &mut BabbleRng::seed_from_u64(8),
+                )
+                .unwrap();
             let data = batches(9, 1).swap_remove(0);
             hybrid.learn(&data);
             let q = hybrid.elm().leverages().to_vec();
@@ -424,7 +440,10 @@ mod tests {
     #[test]
     fn serde_round_trip_keeps_the_model() {
         let mut hybrid = learner(30)
-            .init(&X1, &Y1, &mut BabbleRng::seed_from_u64(1))
+            .init(
+                &Demonstration::new(Y1.to_vec(), X1.to_vec()),
+                &mut BabbleRng::seed_from_u64(1),
+            )
             .unwrap();
         let data = batches(6, 20);
         for b in &data[..10] {
@@ -481,7 +500,10 @@ mod tests {
             assert!(err.contains(name), "{err}");
         }
         let hybrid = learner(10)
-            .init(&X1, &Y1, &mut BabbleRng::seed_from_u64(1))
+            .init(
+                &Demonstration::new(Y1.to_vec(), X1.to_vec()),
+                &mut BabbleRng::seed_from_u64(1),
+            )
             .unwrap();
         let mut json: serde_json::Value = serde_json::to_value(&hybrid).unwrap();
         json["params"]["radius"] = 0.5.into();

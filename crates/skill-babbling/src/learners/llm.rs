@@ -33,7 +33,7 @@
 //! there the nearest centre's map takes over. Centres are searched by a linear scan (a few
 //! hundred centres cost microseconds).
 
-use crate::core::{BabbleRng, Check, InverseModel, Learner, Samples, Valid};
+use crate::core::{BabbleRng, Check, Demonstration, InverseModel, Learner, Samples, Valid};
 use crate::error::{Error, Result, check};
 use serde::{Deserialize, Serialize};
 
@@ -73,11 +73,20 @@ impl Check for LlmParams {
     }
 }
 
+/// Unchecked settings are checked when the babbler starts.
+impl Learner for LlmParams {
+    type Model = Llm;
+    fn init(&self, demo: &Demonstration, rng: &mut BabbleRng) -> Result<Llm> {
+        self.clone().check()?.init(demo, rng)
+    }
+}
+
 impl Learner for Valid<LlmParams> {
     type Model = Llm;
 
     /// The LLM has no random initialisation: `rng` is not drawn from.
-    fn init(&self, x_ini: &[f64], y_ini: &[f64], _rng: &mut BabbleRng) -> Result<Llm> {
+    fn init(&self, demo: &Demonstration, _rng: &mut BabbleRng) -> Result<Llm> {
+        let (x_ini, y_ini) = (&demo.outcome[..], &demo.action[..]);
         Llm::new(self.clone(), x_ini, y_ini)
     }
 }

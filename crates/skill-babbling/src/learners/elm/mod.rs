@@ -14,7 +14,7 @@
 mod kernels;
 mod rls;
 
-use crate::core::{BabbleRng, Check, InverseModel, Learner, Samples, Valid};
+use crate::core::{BabbleRng, Check, Demonstration, InverseModel, Learner, Samples, Valid};
 use crate::error::{Error, Result, check};
 use kernels::{LineMatrix, Rows, all_finite, clear_upper_simd_state, hidden_layer, rows_times};
 use rand::RngExt;
@@ -52,6 +52,18 @@ pub struct InputScaling {
     pub centre: Vec<f64>,
     /// Half the extent of the region per dimension (> 0).
     pub half_width: Vec<f64>,
+}
+
+impl InputScaling {
+    /// The map of `region` (a box in the input's unit) onto [−1, 1]: its centre and half its
+    /// extent per dimension.
+    pub fn of_box(region: &crate::core::ActionBounds) -> InputScaling {
+        let (lo, hi) = (region.lower(), region.upper());
+        InputScaling {
+            centre: lo.iter().zip(hi).map(|(l, h)| 0.5 * (l + h)).collect(),
+            half_width: lo.iter().zip(hi).map(|(l, h)| 0.5 * (h - l)).collect(),
+        }
+    }
 }
 
 /// Settings of the ELM learner; the defaults are the paper's (Sect. 4.1.1).
@@ -279,10 +291,19 @@ pub const P_GROWTH_CAP: f64 = 1e3;
 /// 1-2 µs of `Y (Yᵀ H)`. The rounding differs from an immediate downdate, not the algorithm.
 pub const DEFERRED_RANK: usize = 20;
 
+/// Unchecked settings are checked when the babbler starts.
+impl Learner for ElmParams {
+    type Model = Elm;
+    fn init(&self, demo: &Demonstration, rng: &mut BabbleRng) -> Result<Elm> {
+        self.clone().check()?.init(demo, rng)
+    }
+}
+
 impl Learner for Valid<ElmParams> {
     type Model = Elm;
 
-    fn init(&self, x_ini: &[f64], y_ini: &[f64], rng: &mut BabbleRng) -> Result<Elm> {
+    fn init(&self, demo: &Demonstration, rng: &mut BabbleRng) -> Result<Elm> {
+        let (x_ini, y_ini) = (&demo.outcome[..], &demo.action[..]);
         Elm::new(self.clone(), x_ini, y_ini, rng)
     }
 }

@@ -11,14 +11,18 @@ pub mod cell;
 mod geometry;
 pub mod kuka;
 pub mod mjcf;
+mod task;
 mod trig;
+
+pub use task::{
+    BinPickingSettings, BinPickingTask, BinSettings, PostureAnswer, bin_task, posture_answer,
+};
 
 use crate::core::{ActionBounds, InRegion, InverseModel, Plant, Rollout, Softmax, SoftmaxNorm};
 use crate::core::{Criterion, Trajectory};
 use crate::dmp::{Dmp, DmpParams};
 use crate::error::{Error, Result};
 use crate::evaluation::TestSet;
-use crate::learners::InputScaling;
 use crate::tasks::via_points::EXTRA_STEPS;
 use cell::Cell;
 use geometry::{norm, sub, unit};
@@ -270,14 +274,11 @@ impl BinPicking {
         sigmas
     }
 
-    /// The ELM input map (docs/design.md §2): `(x − bin centre) / half the bin's width`: the bin
-    /// spans [−1, 1] in every direction.
-    pub fn input_scaling(&self) -> InputScaling {
+    /// The bin's inner cuboid, metres: where the targets lie, and the box a learner scales its
+    /// inputs to (docs/design.md §2: the bin then spans [−1, 1] in every direction).
+    pub fn target_box(&self) -> ActionBounds {
         let (lo, hi) = self.cell.bin_inner();
-        InputScaling {
-            centre: (0..3).map(|k| 0.5 * (lo[k] + hi[k])).collect(),
-            half_width: (0..3).map(|k| 0.5 * (hi[k] - lo[k])).collect(),
-        }
+        ActionBounds::new(lo.to_vec(), hi.to_vec()).expect("the bin's inner cuboid is a box")
     }
 
     /// The joint trajectory (`K + 30` postures) of action `y`, unclipped.
@@ -388,6 +389,9 @@ pub fn path_length(r: &Rollout) -> f64 {
 }
 
 impl Plant for BinPicking {
+    fn as_any(&self) -> Option<&dyn std::any::Any> {
+        Some(self)
+    }
     fn action_dim(&self) -> usize {
         self.dmp.n_parameters(true)
     }

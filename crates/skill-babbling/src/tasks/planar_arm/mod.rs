@@ -4,12 +4,16 @@
 //! The plants are here; the test targets and the sampled workspace are built in [`workspace`]
 //! (and re-exported here).
 
+mod task;
 pub mod workspace;
 
 use crate::core::{ActionBounds, Plant, Rollout};
 use crate::error::{Error, Result, check};
 use std::f64::consts::PI;
 
+pub use task::{
+    ArmHeightSettings, ArmHeightTask, HeightStart, MAX_DOF, PlanarArmSettings, PlanarArmTask,
+};
 pub use workspace::{
     ArmWorkspace, height_targets, paper_test_sets, paper_workspace, reaching_targets,
 };
@@ -142,6 +146,9 @@ impl PlanarArm {
 }
 
 impl Plant for PlanarArm {
+    fn as_any(&self) -> Option<&dyn std::any::Any> {
+        Some(self)
+    }
     fn action_dim(&self) -> usize {
         self.dof()
     }
@@ -207,6 +214,9 @@ impl Default for ArmHeight {
 }
 
 impl Plant for ArmHeight {
+    fn as_any(&self) -> Option<&dyn std::any::Any> {
+        Some(self)
+    }
     fn action_dim(&self) -> usize {
         2
     }

@@ -6,6 +6,7 @@
 
 pub mod demos;
 pub mod extraction;
+mod task;
 
 use crate::core::{
     InRegion, Plant, Rollout, Softmax, SoftmaxNorm, Trajectory, batch_rows, rollout_each,
@@ -18,6 +19,7 @@ pub use demos::{DEMO_LEN, Shape, builtin_demo};
 pub use extraction::{
     Minimum, PROMINENCE_FRACTION, ViaPoint, minima, prominent_minima, speed, via_points,
 };
+pub use task::{ViaPointsSettings, ViaPointsTask, ViaSettings, via_task};
 
 /// Extra steps a rollout runs past the demonstration's length (Sect. 5: K + 30).
 pub const EXTRA_STEPS: usize = 30;
@@ -202,6 +204,9 @@ pub fn check_count(count: usize) -> Result<usize> {
 }
 
 impl Plant for ViaPointTask {
+    fn as_any(&self) -> Option<&dyn std::any::Any> {
+        Some(self)
+    }
     fn action_dim(&self) -> usize {
         self.dmp.n_parameters(false)
     }

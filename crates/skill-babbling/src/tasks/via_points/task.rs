@@ -1,15 +1,18 @@
-//! The task settings of the via-point and bin-picking experiments (`[via]`, `[bin]`) and the
-//! tasks they build.
+//! The via-point task as a registered [`Task`] (`via-points`, Sect. 5.2): its settings
+//! (`[via]`), the demonstration they choose (built in or from the LASA data set) and the run
+//! it sets up.
 
-use crate::core::SoftmaxNorm;
+use super::{Shape, ViaPointTask, builtin_demo};
+use crate::core::{Cancel, Check, Plant, SoftmaxNorm};
 use crate::dmp::DmpParams;
 use crate::error::{Error, Result};
-use crate::tasks::bin_picking::BinPicking;
-use crate::tasks::lasa;
-use crate::tasks::via_points::ViaPointTask;
-use crate::tasks::via_points::{Shape, builtin_demo};
+use crate::evaluation::{MetricKey, RolloutMetric};
+use crate::tasks::task::{
+    FlagKind, Resolved, RunPreset, RunView, Sizes, Task, TaskFlag, TaskSetup,
+};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
+use std::sync::Arc;
 
 /// Settings of the via-point task (`[via]`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -112,41 +115,6 @@ impl crate::core::Check for ViaSettings {
     }
 }
 
-/// Settings of the bin-picking task (`[bin]`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct BinSettings {
-    /// α of the path-length softmax over the joint-space path of each rollout; 0 switches it off.
-    pub path_alpha: f64,
-    /// Normalisation of that softmax: "max" (best rollout gets 1) or "sum".
-    pub path_norm: SoftmaxNorm,
-    /// Exploration noise of each shape weight relative to std(ω) of the demonstration.
-    pub weight_noise: f64,
-    /// Exploration noise of each goal joint, radians.
-    pub goal_noise: f64,
-    /// Scale the ELM's inputs to the bin ((x − centre) / 0.15 m), docs/design.md §2; false feeds
-    /// raw metres.
-    pub scale_inputs: bool,
-}
-
-impl Default for BinSettings {
-    fn default() -> Self {
-        use crate::tasks::bin_picking::{GOAL_NOISE, WEIGHT_NOISE};
-        BinSettings {
-            path_alpha: 1.0,
-            path_norm: SoftmaxNorm::Max,
-            weight_noise: WEIGHT_NOISE,
-            goal_noise: GOAL_NOISE,
-            scale_inputs: true,
-        }
-    }
-}
-
-/// The bin-picking task of the paper: its cell, robot, demonstration and DMP (G = 10).
-pub fn bin_task() -> Result<BinPicking> {
-    BinPicking::paper(&DmpParams::default())
-}
-
 /// The via-point task of `via`: a built-in or LASA demonstration, its DMP and via points.
 pub fn via_task(via: &ViaSettings) -> Result<ViaPointTask> {
     let (demo, smoothing) = match &via.lasa_shape {
@@ -156,9 +124,7 @@ pub fn via_task(via: &ViaSettings) -> Result<ViaPointTask> {
                     "setting `via.lasa_shape` needs `via.lasa_dir`, the folder of the LASA files (scripts/fetch-lasa.sh DIR)".into()
                 ));
             };
-            let data = lasa::load(dir, shape)?;
-            let demo = lasa::preprocess(data.demo(via.demo)?, via.samples, via.mirror)?;
-            (demo, via.smoothing.unwrap_or(5))
+            (lasa_demo(dir, shape, via)?, via.smoothing.unwrap_or(5))
         }
         None => {
             let shape: Shape = via.shape.parse()?;
@@ -183,12 +149,184 @@ pub fn via_task(via: &ViaSettings) -> Result<ViaPointTask> {
     ViaPointTask::new(demo, via.count, smoothing, &DmpParams::default())
 }
 
-#[cfg(test)]
+/// Demonstration `via.demo` of the LASA shape `shape` in `dir`, resampled and mirrored.
+#[cfg(feature = "lasa")]
+fn lasa_demo(dir: &std::path::Path, shape: &str, via: &ViaSettings) -> Result<Vec<Vec<f64>>> {
+    use crate::tasks::lasa;
+    let data = lasa::load(dir, shape)?;
+    lasa::preprocess(data.demo(via.demo)?, via.samples, via.mirror)
+}
+
+/// Without the `lasa` feature there is no MAT-file reader.
+#[cfg(not(feature = "lasa"))]
+fn lasa_demo(_dir: &std::path::Path, _shape: &str, _via: &ViaSettings) -> Result<Vec<Vec<f64>>> {
+    Err(Error::Config(
+        "setting `via.lasa_shape` needs the LASA reader: build skill-babbling with the `lasa` \
+         feature"
+            .into(),
+    ))
+}
+
+/// Sect. 5.2: DMP handwriting motions through parameterized via points.
+pub struct ViaPointsTask;
+
+/// The settings of `via-points`: the `[via]` table.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ViaPointsSettings {
+    /// The demonstration and criteria (`[via]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub via: Option<ViaSettings>,
+}
+
+impl Task for ViaPointsTask {
+    type Settings = ViaPointsSettings;
+
+    fn name(&self) -> &'static str {
+        "via-points"
+    }
+
+    fn about(&self) -> &'static str {
+        "Sect. 5.2: DMP handwriting motions through parameterized via points"
+    }
+
+    fn preset(&self) -> (RunPreset, ViaPointsSettings) {
+        // Sect. 5.2: R = 20, γ = 0.1, 5000 episodes (Fig. 11); σ_act = 0.1·std(y_ini) and the
+        // ELM input range 2/V are resolved from the demonstration.
+        let run = RunPreset {
+            episodes: 5000,
+            rollouts: 20,
+            gamma: 0.1,
+            eval_every: 50,
+            checkpoint_every: 500,
+            ..RunPreset::default()
+        };
+        (
+            run,
+            ViaPointsSettings {
+                via: Some(ViaSettings::default()),
+            },
+        )
+    }
+
+    fn resolve(&self, s: &mut ViaPointsSettings, _run: &RunView) -> Result<Resolved> {
+        let via = s.via.get_or_insert_with(ViaSettings::default);
+        via.check_ref()?;
+        let task = via_task(via)?;
+        let count = task.via_points().len();
+        via.count = Some(count);
+        Ok(Resolved {
+            outcome_points: count,
+            ..Resolved::isotropic(task.paper_sigma_act())
+        })
+    }
+
+    fn sizes(&self, s: &ViaPointsSettings) -> Sizes {
+        // The actions are DMP weights (about 100 numbers); the outcomes, 2 per via point, have
+        // no known region.
+        let points = s.via.as_ref().and_then(|v| v.count).unwrap_or(3);
+        Sizes {
+            action_dim: 100,
+            outcome_dim: 2 * points,
+            outcome_ball: None,
+        }
+    }
+
+    fn plant(&self, s: &ViaPointsSettings) -> Result<Arc<dyn Plant>> {
+        Ok(Arc::new(via_task(&s.via.clone().unwrap_or_default())?))
+    }
+
+    fn setup(&self, s: &ViaPointsSettings, _cancel: &Cancel) -> Result<TaskSetup> {
+        let via = s.via.clone().unwrap_or_default();
+        let task = via_task(&via)?;
+        let mut criteria: Vec<Arc<dyn crate::core::Criterion>> = Vec::new();
+        if via.jerk_alpha > 0.0 {
+            criteria.push(Arc::new(
+                task.jerk_criterion(via.jerk_alpha, via.jerk_norm)?,
+            ));
+        }
+        criteria.push(Arc::new(task.region_criterion(via.region_radius)?));
+        let jerk = task.rollout_jerk();
+        let demo_jerk = task.demo_jerk();
+        let y_ini = task.initial_action();
+        let sets = vec![task.test_set()];
+        let mut setup = TaskSetup::new(Arc::new(task), y_ini, sets);
+        setup.criteria = criteria;
+        // The jerk of each test motion relative to the demonstration's.
+        setup
+            .rollout_metrics
+            .push(RolloutMetric::new(MetricKey::RELATIVE_JERK, move |r| {
+                jerk(r) / demo_jerk
+            }));
+        Ok(setup)
+    }
+
+    fn label(&self, s: &ViaPointsSettings) -> String {
+        let v = s.via.clone().unwrap_or_default();
+        format!("-{}", v.lasa_shape.as_deref().unwrap_or(&v.shape))
+    }
+
+    fn point_dim(&self, s: &ViaPointsSettings) -> Result<Option<usize>> {
+        Ok(via_task(&s.via.clone().unwrap_or_default())?
+            .test_set()
+            .point_dim)
+    }
+
+    fn flags(&self) -> Vec<TaskFlag> {
+        let flag = |flag, setting, kind, help, clears| TaskFlag {
+            flag,
+            setting,
+            kind,
+            help,
+            clears,
+        };
+        vec![
+            flag(
+                "shape",
+                "via.shape",
+                FlagKind::Text,
+                "Built-in demonstration of via-points: arc, s or m",
+                &["via.lasa_shape"],
+            ),
+            flag(
+                "lasa-dir",
+                "via.lasa_dir",
+                FlagKind::Text,
+                "Folder of the LASA data set's MAT files (via-points; see scripts/fetch-lasa.sh)",
+                &[],
+            ),
+            flag(
+                "lasa-shape",
+                "via.lasa_shape",
+                FlagKind::Text,
+                "LASA shape, e.g. Angle, Sshape or WShape (via-points)",
+                &[],
+            ),
+            flag(
+                "demo",
+                "via.demo",
+                FlagKind::Integer,
+                "Which demonstration of the LASA shape (0-6)",
+                &[],
+            ),
+            flag(
+                "mirror",
+                "via.mirror",
+                FlagKind::Switch,
+                "Mirror the demonstration (y → −y), e.g. to turn LASA's WShape into the paper's M",
+                &[],
+            ),
+        ]
+    }
+}
+
+#[cfg(all(test, feature = "experiments"))]
 mod tests {
     use super::*;
     use crate::core::{Check, Observers, Plant, StopRule};
     use crate::experiments::Experiment;
-    use crate::experiments::config::{Config, ExperimentKind};
+    use crate::experiments::config::Config;
+    use crate::tasks::lasa;
     use crate::tasks::via_points::MAX_VIA_POINTS;
 
     #[test]
@@ -275,14 +413,16 @@ mod tests {
                 "{shape}"
             );
 
-            let mut config = Config::preset(ExperimentKind::ViaPoints);
-            config.via = Some(via);
+            let mut config = Config::preset("via-points").unwrap();
+            config
+                .set_task_setting("via", toml::Value::try_from(&via).unwrap())
+                .unwrap();
             config.episodes = 50;
             config.eval_every = 50;
             let config = config.resolve().unwrap_or_else(|e| panic!("{shape}: {e}"));
             assert_eq!(
-                config.via.as_ref().unwrap().count,
-                Some(points.len()),
+                config.task_setting("via.count"),
+                Some(&toml::Value::Integer(points.len() as i64)),
                 "{shape}"
             );
             let exp = Experiment::new(config).unwrap();

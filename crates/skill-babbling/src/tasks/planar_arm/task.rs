@@ -1,0 +1,191 @@
+//! The planar-arm tasks as registered [`Task`]s: `planar-arm` (Sect. 4.2) and `arm-height`
+//! (Sect. 4.1).
+
+use super::{ArmHeight, PlanarArm, height_targets, paper_sigma_act, paper_workspace};
+use crate::core::{Cancel, Plant};
+use crate::error::{Error, Result};
+use crate::evaluation::coverage::WorkspaceCoverage;
+use crate::tasks::task::{
+    FlagKind, Resolved, RunPreset, RunView, Sizes, Task, TaskFlag, TaskSetup,
+};
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// The largest arm this tool builds; far beyond the paper's 50 joints.
+pub const MAX_DOF: usize = 1000;
+
+/// Sect. 4.2: an N-joint planar arm reaching 2-D end-effector positions.
+pub struct PlanarArmTask;
+
+/// The settings of `planar-arm`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanarArmSettings {
+    /// Number of joints N (the paper's arm: 10).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dof: Option<usize>,
+}
+
+impl PlanarArmSettings {
+    /// N, as resolved (10 unless set).
+    pub fn dof(&self) -> usize {
+        self.dof.unwrap_or(10)
+    }
+}
+
+impl Task for PlanarArmTask {
+    type Settings = PlanarArmSettings;
+
+    fn name(&self) -> &'static str {
+        "planar-arm"
+    }
+
+    fn about(&self) -> &'static str {
+        "Sect. 4.2: an N-joint planar arm reaching 2-D end-effector positions"
+    }
+
+    fn preset(&self) -> (RunPreset, PlanarArmSettings) {
+        // Sect. 4.2: a 10-joint arm, 1000 episodes, R = 10, γ = 0.1 m.
+        (RunPreset::default(), PlanarArmSettings { dof: Some(10) })
+    }
+
+    fn resolve(&self, s: &mut PlanarArmSettings, _run: &RunView) -> Result<Resolved> {
+        let dof = s.dof();
+        if !(2..=MAX_DOF).contains(&dof) {
+            return Err(Error::setting(
+                "dof",
+                dof,
+                format!(
+                    "an integer in [2, {MAX_DOF}] (one joint reaches only an arc, with no test \
+                     target inside it)"
+                ),
+            ));
+        }
+        s.dof = Some(dof);
+        // σ_act = 0.2·√(10/N) rad (docs/design.md §3; the paper refers to Rolf et al. 2011).
+        Ok(Resolved::isotropic(paper_sigma_act(dof)))
+    }
+
+    fn sizes(&self, s: &PlanarArmSettings) -> Sizes {
+        Sizes {
+            action_dim: s.dof(),
+            outcome_dim: 2,
+            outcome_ball: Some((1.0, 2)),
+        }
+    }
+
+    fn plant(&self, s: &PlanarArmSettings) -> Result<Arc<dyn Plant>> {
+        Ok(Arc::new(PlanarArm::paper(s.dof())?))
+    }
+
+    fn setup(&self, s: &PlanarArmSettings, cancel: &Cancel) -> Result<TaskSetup> {
+        let arm = PlanarArm::paper(s.dof())?;
+        let ws = paper_workspace(&arm, cancel)?;
+        let home = arm.home_posture();
+        let mut setup = TaskSetup::new(Arc::new(arm), home, ws.test_sets);
+        setup.workspace_sample = Some(WorkspaceCoverage::from_points(ws.points)?);
+        Ok(setup)
+    }
+
+    fn label(&self, s: &PlanarArmSettings) -> String {
+        format!("-dof{}", s.dof())
+    }
+
+    fn flags(&self) -> Vec<TaskFlag> {
+        vec![TaskFlag {
+            flag: "dof",
+            setting: "dof",
+            kind: FlagKind::Integer,
+            help: "Number of joints (planar-arm)",
+            clears: &[],
+        }]
+    }
+}
+
+/// Where the 2-joint height task starts (Figs. 3 and 4).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum HeightStart {
+    /// `y_ini = (π/4, −π/2)`, Fig. 3.
+    ElbowUp,
+    /// Close to the stretched-elbow singularity, Fig. 4.
+    NearSingular,
+}
+
+/// Sect. 4.1: a 2-joint arm controlling only the end-effector height.
+pub struct ArmHeightTask;
+
+/// The settings of `arm-height`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmHeightSettings {
+    /// The start posture (Fig. 3: elbow up; Fig. 4: near the singularity).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<HeightStart>,
+}
+
+impl Task for ArmHeightTask {
+    type Settings = ArmHeightSettings;
+
+    fn name(&self) -> &'static str {
+        "arm-height"
+    }
+
+    fn about(&self) -> &'static str {
+        "Sect. 4.1: a 2-joint arm controlling only the end-effector height"
+    }
+
+    fn preset(&self) -> (RunPreset, ArmHeightSettings) {
+        // Sect. 4.1: R = 100, γ = 0.2, σ_act = 15° = 0.26 rad, 17 episodes shown in Fig. 3 (the
+        // run goes to 20); the snapshots are the episodes that Figs. 3/4 draw.
+        let run = RunPreset {
+            episodes: 20,
+            rollouts: 100,
+            gamma: 0.2,
+            sigma_act: Some(0.26),
+            eval_every: 1,
+            checkpoint_every: 10,
+            snapshots: vec![2, 3, 17, 20],
+            // Not in the paper's (3)-(4); see README ("The height task"): without it, rollouts
+            // past the singular postures at ±1 m pull the model across branches.
+            direction: true,
+            ..RunPreset::default()
+        };
+        (
+            run,
+            ArmHeightSettings {
+                start: Some(HeightStart::ElbowUp),
+            },
+        )
+    }
+
+    fn resolve(&self, s: &mut ArmHeightSettings, _run: &RunView) -> Result<Resolved> {
+        s.start.get_or_insert(HeightStart::ElbowUp);
+        Ok(Resolved::isotropic(0.26))
+    }
+
+    fn sizes(&self, _s: &ArmHeightSettings) -> Sizes {
+        Sizes {
+            action_dim: 2,
+            outcome_dim: 1,
+            outcome_ball: Some((1.0, 1)),
+        }
+    }
+
+    fn plant(&self, _s: &ArmHeightSettings) -> Result<Arc<dyn Plant>> {
+        Ok(Arc::new(ArmHeight::new()))
+    }
+
+    fn setup(&self, s: &ArmHeightSettings, _cancel: &Cancel) -> Result<TaskSetup> {
+        let task = ArmHeight::new();
+        let start = match s.start.unwrap_or(HeightStart::ElbowUp) {
+            HeightStart::ElbowUp => task.elbow_up_start(),
+            HeightStart::NearSingular => task.near_singular_start(),
+        };
+        Ok(TaskSetup::new(
+            Arc::new(task),
+            start,
+            vec![height_targets()],
+        ))
+    }
+}
