@@ -56,6 +56,9 @@
 //! experiments.
 
 #![warn(missing_docs)]
+// The code whose soundness rests on a written proof (`unsafe`) stays in one module, `simd`,
+// which allows it, so that it can be reviewed as a whole.
+#![deny(unsafe_code)]
 // Index loops mirror the paper's equations (sums over i, j, k) more plainly than iterator chains.
 #![allow(clippy::needless_range_loop)]
 
@@ -66,6 +69,8 @@ pub mod evaluation;
 #[cfg(feature = "experiments")]
 pub mod experiments;
 pub mod learners;
+#[allow(unsafe_code)]
+mod simd;
 pub mod tasks;
 
 pub use error::{Error, Result};

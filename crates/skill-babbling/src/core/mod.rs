@@ -16,7 +16,7 @@ mod observer;
 mod params;
 mod plant;
 mod rows;
-mod workspace;
+pub(crate) mod workspace;
 
 pub use babbler::{
     BabblerState, BabblingParams, MAX_ROLLOUTS, SkillBabbler, SkillBabblerBuilder, predict_clipped,

@@ -192,31 +192,16 @@ fn squared_distance(a: &[f64], b: &[f64]) -> f64 {
 /// [`nearest_squared`] for centres and `x` of dimension `D` (`None` if they are not).
 fn nearest_squared_of<const D: usize>(centres: &[f64], x: &[f64]) -> Option<f64> {
     match (centres.as_chunks::<D>(), <&[f64; D]>::try_from(x)) {
-        ((centres, []), Ok(x)) => {
-            #[cfg(target_arch = "x86_64")]
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                // SAFETY: the CPU supports AVX-512F, checked just above.
-                return Some(unsafe { nearest_squared_avx512(centres, x) });
-            }
-            Some(nearest_squared(centres, x))
-        }
+        ((centres, []), Ok(x)) => Some(crate::simd::nearest::nearest_squared(centres, x)),
         _ => None,
     }
 }
 
-/// [`nearest_squared`] compiled with AVX-512, where the CPU has it: 8 prototypes' distances
-/// per vector. Paired runs, 10 searches among 123 prototypes: 0.41-0.42 of the time of the
-/// baseline (SSE2) build in 2-D, 0.46-0.49 in 3-D.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-fn nearest_squared_avx512<const D: usize>(centres: &[[f64; D]], x: &[f64; D]) -> f64 {
-    nearest_squared(centres, x)
-}
-
 /// The smallest [`squared_distance`] from `x` to the `centres` (infinite when there are none),
-/// with eight independent minima so that the loop vectorises.
+/// with eight independent minima so that the loop vectorises; [`crate::simd::nearest`]
+/// compiles it with AVX-512 too.
 #[inline(always)]
-fn nearest_squared<const D: usize>(centres: &[[f64; D]], x: &[f64; D]) -> f64 {
+pub(crate) fn nearest_squared<const D: usize>(centres: &[[f64; D]], x: &[f64; D]) -> f64 {
     let mut best = [f64::INFINITY; 8];
     let (groups, tail) = centres.as_chunks::<8>();
     for group in groups {

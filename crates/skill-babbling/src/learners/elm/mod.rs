@@ -11,7 +11,7 @@
 //! the next episode applies both at once: the pass over `P` and its mirror then serve twice
 //! the columns, and the next `P H` adds `Y (Yᵀ H)`, a product of R × H × R.
 
-mod kernels;
+pub(crate) mod kernels;
 mod rls;
 
 use crate::core::{BabbleRng, Check, InverseModel, Learner, Samples, Valid};

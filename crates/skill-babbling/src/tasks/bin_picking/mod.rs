@@ -11,7 +11,7 @@ pub mod cell;
 mod geometry;
 pub mod kuka;
 pub mod mjcf;
-mod trig;
+pub(crate) mod trig;
 
 use crate::core::{ActionBounds, InRegion, InverseModel, Plant, Rollout, Softmax, SoftmaxNorm};
 use crate::core::{Criterion, Trajectory};

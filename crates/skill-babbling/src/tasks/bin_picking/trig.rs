@@ -11,7 +11,7 @@
 //! bit for some angles (a test bounds the difference by 1 ulp over a million angles).
 
 /// Lanes of one call: a posture's seven angles and one unused lane.
-pub(super) const LANES: usize = 8;
+pub(crate) const LANES: usize = 8;
 
 /// Largest |x| reduced here; beyond it (or for a NaN lane) the whole call goes to the C
 /// library, since the two-part π/2 loses digits for large multiples. Joint angles stay within
@@ -80,23 +80,12 @@ fn sin_cos_reduced(x: f64) -> (f64, f64) {
     )
 }
 
+/// [`sin_cos_reduced`] on every lane; [`crate::simd::trig`] compiles it for wider vectors too.
 #[inline(always)]
-fn sin_cos_loop(x: &[f64; LANES], s: &mut [f64; LANES], c: &mut [f64; LANES]) {
+pub(crate) fn sin_cos_loop(x: &[f64; LANES], s: &mut [f64; LANES], c: &mut [f64; LANES]) {
     for l in 0..LANES {
         (s[l], c[l]) = sin_cos_reduced(x[l]);
     }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-fn sin_cos_avx512(x: &[f64; LANES], s: &mut [f64; LANES], c: &mut [f64; LANES]) {
-    sin_cos_loop(x, s, c)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn sin_cos_avx2(x: &[f64; LANES], s: &mut [f64; LANES], c: &mut [f64; LANES]) {
-    sin_cos_loop(x, s, c)
 }
 
 /// `(sin xₗ, cos xₗ)` for every lane of `x`, into `s` and `c`.
@@ -107,19 +96,7 @@ pub(super) fn sin_cos(x: &[f64; LANES], s: &mut [f64; LANES], c: &mut [f64; LANE
         }
         return;
     }
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU supports AVX-512F, checked just above.
-            return unsafe { sin_cos_avx512(x, s, c) };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
-            // SAFETY: the CPU supports AVX2 and FMA, checked just above.
-            return unsafe { sin_cos_avx2(x, s, c) };
-        }
-    }
-    sin_cos_loop(x, s, c)
+    crate::simd::trig::sin_cos(x, s, c)
 }
 
 #[cfg(test)]
