@@ -12,7 +12,7 @@ mod geometry;
 pub mod kuka;
 pub mod mjcf;
 mod task;
-mod trig;
+pub(crate) mod trig;
 
 pub use task::{
     BinPickingSettings, BinPickingTask, BinSettings, PostureAnswer, bin_task, posture_answer,
