@@ -1087,3 +1087,68 @@ fn reproduce_writes_the_report_and_resumes_after_ctrl_c() {
     std::fs::remove_dir_all(&a).unwrap();
     std::fs::remove_dir_all(&b).unwrap();
 }
+
+/// The fifth task, registered with one line: run, trials, query and its flags and settings
+/// errors, all through the registry.
+#[test]
+fn lwr_reach_runs_trials_and_answers_queries() {
+    let o = run(&["tasks"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for name in [
+        "arm-height",
+        "planar-arm",
+        "via-points",
+        "bin-picking",
+        "lwr-reach",
+    ] {
+        assert!(stdout(&o).contains(name), "{}", stdout(&o));
+    }
+    let dir = tmp("lwr-reach");
+    let d = dir.to_str().unwrap();
+    let o = run(&["run", "lwr-reach", "--episodes", "60", "--out", d]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["experiment"], "lwr-reach");
+    assert_eq!(summary["episodes"], 60);
+    let o = run(&["query", d, "--target", "0.5,0.0,0.2", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let a: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(a["action"].as_array().unwrap().len(), 7);
+    assert_eq!(a["reached"].as_array().unwrap().len(), 3);
+    assert!(a["error"].as_f64().unwrap() < 0.2, "{a}");
+    // A planar-arm flag and another task's settings are refused, naming them.
+    assert_rejected(
+        &run(&["run", "lwr-reach", "--dof", "3", "--out", d, "--force"]),
+        &["--dof", "planar-arm"],
+    );
+    assert_rejected(
+        &run(&[
+            "run",
+            "lwr-reach",
+            "--set",
+            "reach.grid_spacing=5",
+            "--force",
+        ]),
+        &["reach.grid_spacing", "5"],
+    );
+    assert_rejected(
+        &run(&["query", d, "--posture", "0,0,0,0,0,0,0"]),
+        &["posture", "lwr-reach"],
+    );
+    let t = tmp("lwr-reach-trials");
+    let o = run(&[
+        "trials",
+        "lwr-reach",
+        "--trials",
+        "2",
+        "--episodes",
+        "30",
+        "--out",
+        t.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(t.join("aggregate.json").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&t);
+}

@@ -25,8 +25,10 @@ def test_custom_skill_roundtrip(tmp_path):
     np.testing.assert_array_equal(s.inside(t), b.inside(t))
     np.testing.assert_array_equal(s.prototypes, b.prototypes)
     assert s.experiment is None
-    with pytest.raises(ValueError, match="query"):
-        s.query([0.3, 0.5])
+    # No registered task: the query predicts but has no plant to execute on.
+    answer = s.query([0.3, 0.5])
+    np.testing.assert_array_equal(answer["action"], b.predict(np.array([0.3, 0.5])))
+    assert answer["reached"] is None and answer["error"] is None
 
 
 def test_experiment_skill_roundtrip(tmp_path):
@@ -77,3 +79,39 @@ def test_python_skill_queried_by_cli(tmp_path):
         answer = answer[0]
     np.testing.assert_allclose(answer["action"], b.predict(np.array([0.3, 0.5])), rtol=1e-12)
     assert answer["reached"] == pytest.approx(list(e.plant(b.predict(np.array([[0.3, 0.5]])))[0]), rel=1e-12)
+
+
+@needs_cli
+def test_custom_python_skill_queried_by_cli(tmp_path):
+    b = make_babbler(sb)
+    b.run(arm, episodes=50, progress=False)
+    b.save(tmp_path / "mine")
+    res = subprocess.run([CLI, "query", str(tmp_path / "mine"), "--target", "0.3,0.5", "--json"],
+                         check=True, capture_output=True, text=True)
+    answer = json.loads(res.stdout)
+    np.testing.assert_allclose(answer["action"], b.predict(np.array([0.3, 0.5])), rtol=1e-12)
+    assert answer["reached"] is None
+    text = subprocess.run([CLI, "query", str(tmp_path / "mine"), "--target", "0.3,0.5"],
+                          check=True, capture_output=True, text=True).stdout
+    assert "not a registered task" in text
+
+
+ASK_TELL = os.environ.get("SKILL_BABBLING_ASK_TELL")
+
+
+@pytest.mark.skipif(not ASK_TELL or not os.path.exists(ASK_TELL), reason="SKILL_BABBLING_ASK_TELL not set")
+def test_skill_of_a_hand_built_rust_babbler_loads(tmp_path):
+    """The `ask_tell` example babbles by hand in Rust and saves its skill: Python reads it."""
+    path = tmp_path / "rust-skill.json"
+    out = subprocess.run([ASK_TELL, str(path)], check=True, capture_output=True, text=True).stdout
+    s = sb.load(path)
+    assert s.experiment is None
+    # The example's first line of answers: "target [0.5, 0.5] -> joints [a, b, c] -> ...".
+    line = next(ln for ln in out.splitlines() if ln.startswith("target [0.5, 0.5]"))
+    joints = [float(v) for v in line.split("joints [")[1].split("]")[0].split(",")]
+    np.testing.assert_allclose(s.predict(np.array([0.5, 0.5])), joints, atol=5e-4)
+    if CLI and os.path.exists(CLI):
+        res = subprocess.run([CLI, "query", str(path), "--target", "0.5,0.5", "--json"],
+                             check=True, capture_output=True, text=True)
+        np.testing.assert_allclose(json.loads(res.stdout)["action"], s.predict(np.array([0.5, 0.5])),
+                                   rtol=1e-12)

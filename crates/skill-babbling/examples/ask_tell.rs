@@ -3,7 +3,7 @@
 //! produced. The learned skill is saved in the library's skill format, which
 //! `skill-babbling query FILE --target X,Y` and Python's `sb.load` read.
 //!
-//! Run with `cargo run --release --example ask_tell`.
+//! Run with `cargo run --release --example ask_tell [SKILL_FILE]`.
 
 use skill_babbling::core::{
     ActionBounds, BabblingParams, Demonstration, GaussianNoise, Prototypes, Rows, SkillBabbler,
@@ -51,7 +51,10 @@ fn main() -> skill_babbling::Result<()> {
         babbler.workspace().len()
     );
 
-    let path = std::env::temp_dir().join("ask-tell-skill.json");
+    let path = std::env::args_os()
+        .nth(1)
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| std::env::temp_dir().join("ask-tell-skill.json"));
     Skill::of_babbler(&babbler, None).save(&path)?;
     let skill = Skill::load(&path)?;
     for target in [[0.5, 0.5], [0.2, 0.6], [0.7, 0.1]] {

@@ -339,3 +339,147 @@ fn result_folders_are_locked_marked_and_forced_with_care() {
     let _ = std::fs::remove_dir_all(&a);
     let _ = std::fs::remove_dir_all(&b);
 }
+
+/// The fifth task, `lwr-reach`, registered with one line and run through the same run folder
+/// as the paper's: its preset (2000 episodes) with the paper's ELM, seed 1. The release CLI
+/// gave 1.29 cm median (1.13 cm with the default hybrid) on its 527 targets; the test asserts a
+/// margin above that and prints the figure.
+#[test]
+fn lwr_reach_learns_its_grid_in_2000_episodes() {
+    let out = std::env::temp_dir().join(format!("sb-lwr-reach-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let mut config = Config::preset("lwr-reach").unwrap();
+    config.learner = skill_babbling::learners::LearnerKind::Elm;
+    let summary = run(
+        config.resolve().unwrap(),
+        &RunOptions {
+            out: out.clone(),
+            ..RunOptions::default()
+        },
+    )
+    .unwrap();
+    let set = &summary.final_evaluation.as_ref().unwrap().sets[0];
+    eprintln!(
+        "lwr-reach, ELM, seed 1: median error {:.2} cm after {} episodes on {} targets ({} prototypes)",
+        100.0 * set.error.median,
+        summary.episodes,
+        set.name,
+        summary.prototypes
+    );
+    assert_eq!(summary.episodes, 2000);
+    assert!(set.error.median < 0.02, "median {}", set.error.median);
+    // Its skill file names the task and answers queries on its plant.
+    let skill = Skill::load(&out).unwrap();
+    assert_eq!(skill.task_name(), Some("lwr-reach"));
+    let answer = skill.query(&[0.5, 0.0, 0.2]).unwrap();
+    assert!(answer.error.unwrap() < 0.05, "{answer:?}");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// A task registered by the user's code gets the run folder, trials and skill files of the
+/// built-in ones, by its name alone.
+#[test]
+fn a_task_registered_at_run_time_runs_through_the_harness() {
+    use skill_babbling::core::{ActionBounds, Cancel, Plant, Rollout};
+    use skill_babbling::evaluation::TestSet;
+    use skill_babbling::tasks::{Resolved, RunPreset, RunView, Sizes, Task, TaskSetup, registry};
+    use std::sync::Arc;
+
+    struct Two;
+    impl Plant for Two {
+        fn action_dim(&self) -> usize {
+            2
+        }
+        fn outcome_dim(&self) -> usize {
+            2
+        }
+        fn rollout(&self, q: &[f64]) -> Rollout {
+            Rollout::outcome(vec![q[0] + 0.5 * q[1], q[1] - 0.2 * q[0]])
+        }
+    }
+    #[derive(Clone, Default, serde::Serialize, serde::Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct S {
+        #[serde(default)]
+        shift: f64,
+    }
+    struct TwoTask;
+    impl Task for TwoTask {
+        type Settings = S;
+        fn name(&self) -> &'static str {
+            "test-linear"
+        }
+        fn about(&self) -> &'static str {
+            "a linear 2-D plant"
+        }
+        fn preset(&self) -> (RunPreset, S) {
+            let run = RunPreset {
+                episodes: 40,
+                eval_every: 20,
+                ..RunPreset::default()
+            };
+            (run, S::default())
+        }
+        fn resolve(&self, s: &mut S, _: &RunView) -> skill_babbling::Result<Resolved> {
+            skill_babbling::error::check::in_range("shift", s.shift, -1.0, 1.0)?;
+            Ok(Resolved::isotropic(0.05))
+        }
+        fn sizes(&self, _: &S) -> Sizes {
+            Sizes {
+                action_dim: 2,
+                outcome_dim: 2,
+                outcome_ball: None,
+            }
+        }
+        fn plant(&self, _: &S) -> skill_babbling::Result<Arc<dyn Plant>> {
+            Ok(Arc::new(Two))
+        }
+        fn setup(&self, s: &S, _: &Cancel) -> skill_babbling::Result<TaskSetup> {
+            let set = TestSet {
+                targets: vec![vec![0.1 + s.shift, 0.0], vec![0.0, 0.1]],
+                spacing: 0.1,
+                margin: 0.0,
+                name: "two".into(),
+                point_dim: None,
+            };
+            let _ = ActionBounds::new(vec![-1.0; 2], vec![1.0; 2])?;
+            Ok(TaskSetup::new(self.plant(s)?, vec![0.0, 0.0], vec![set]))
+        }
+    }
+    registry().register(TwoTask).unwrap();
+    let err = Config::from_toml("test-linear", "shift = 5.0")
+        .and_then(Config::resolve)
+        .unwrap_err();
+    assert!(err.to_string().contains("`shift`"), "{err}");
+    let config = Config::from_toml("test-linear", "shift = 0.1\nseed = 2")
+        .unwrap()
+        .resolve()
+        .unwrap();
+    let out = std::env::temp_dir().join(format!("sb-user-task-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let opts = RunOptions {
+        out: out.clone(),
+        ..RunOptions::default()
+    };
+    let summary = run(config.clone(), &opts).unwrap();
+    assert_eq!(
+        (summary.experiment.as_str(), summary.episodes),
+        ("test-linear", 40)
+    );
+    let settings = std::fs::read_to_string(out.join("settings.toml")).unwrap();
+    assert!(settings.contains("shift = 0.1"), "{settings}");
+    // Resumed by name from its own folder, and its skill answers on its plant.
+    let resumed = skill_babbling::experiments::trials::resume_settings(&out, Some(60)).unwrap();
+    let more = run(
+        resumed,
+        &RunOptions {
+            resume: true,
+            ..opts
+        },
+    )
+    .unwrap();
+    assert_eq!(more.episodes, 60);
+    let skill = Skill::load(&out).unwrap();
+    assert!(skill.query(&[0.1, 0.0]).unwrap().error.is_some());
+    let _ = std::fs::remove_dir_all(&out);
+}
