@@ -48,7 +48,7 @@ impl Experiment {
     }
 
     /// [`Experiment::new`] that stops a slow setup (the reach raster of a long arm) with
-    /// [`Error::Cancelled`](crate::Error::Cancelled) once `cancel` asks.
+    /// [`Error::Cancelled`] once `cancel` asks.
     pub fn with_cancel(config: Valid<Config>, cancel: &Cancel) -> Result<Experiment> {
         let c = &*config;
         let TaskSetup {
