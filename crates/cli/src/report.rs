@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 use base64::Engine;
 use pulldown_cmark::{CowStr, Event, Options, Parser, Tag};
 use skill_babbling::experiments::reproduce::{
-    DIFFERENCES, Measured, ReproducePlan, Reproduction, Row, Size, StudyRecord, Work,
+    Measured, ReproducePlan, Reproduction, Row, Size, StudyRecord, Work, differences,
 };
 use skill_babbling::experiments::scaling::Scaling;
 use std::fmt::Write;
@@ -261,7 +261,7 @@ pub fn markdown(r: &Reproduction, out: &Path, figures: &[(PathBuf, String)]) -> 
     );
 
     md.push_str("## Where this implementation differs from the paper, and why\n\n");
-    for d in DIFFERENCES {
+    for d in differences() {
         let _ = writeln!(md, "- **{}.** {}\n", d.topic, d.text);
     }
 

@@ -4,7 +4,7 @@ use crate::callables::{PyPlant, criterion};
 use crate::convert::{
     Failure, array1, array2, flags, from_python, lib_err, rows, to_py, to_python, vector,
 };
-use crate::experiment::PyExperimentPlant;
+use crate::plant::PyExperimentPlant;
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyTuple};

@@ -7,6 +7,7 @@ mod callables;
 mod convert;
 mod experiment;
 mod folder;
+mod plant;
 mod study;
 
 use pyo3::prelude::*;
@@ -22,7 +23,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<callables::PyInRegion>()?;
     m.add_class::<callables::PySoftmax>()?;
     m.add_class::<experiment::PyExperiment>()?;
-    m.add_class::<experiment::PyExperimentPlant>()?;
+    m.add_class::<plant::PyExperimentPlant>()?;
     m.add_class::<experiment::PyTestSet>()?;
     m.add_class::<experiment::PyDmp>()?;
     m.add_class::<bin_picking::PyBinPicking>()?;

@@ -332,6 +332,28 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
     ///
     /// The proposal stays pending until [`SkillBabbler::tell`]; asking again before that
     /// returns the same proposal, and a checkpoint taken in between keeps it.
+    ///
+    /// ```
+    /// use skill_babbling::core::{
+    ///     BabblingParams, Demonstration, GaussianNoise, Prototypes, Rollout, SkillBabbler,
+    /// };
+    /// use skill_babbling::learners::ElmParams;
+    ///
+    /// // A 2-joint arm with unit links: the hand's position.
+    /// let arm = |q: &[f64]| vec![q[0].cos() + (q[0] + q[1]).cos(), q[0].sin() + (q[0] + q[1]).sin()];
+    /// let mut b = SkillBabbler::builder(
+    ///     BabblingParams::new(5, 0.075),
+    ///     ElmParams::default(),
+    ///     Prototypes::new(2, 0.1)?,
+    ///     GaussianNoise::isotropic(0.1)?,
+    /// )
+    /// .seed(3)
+    /// .start(Demonstration::new(vec![0.5, 1.0], arm(&[0.5, 1.0])))?;
+    /// let p = b.ask();
+    /// assert_eq!((p.actions.rows(), p.actions.cols()), (5, 2)); // R × N
+    /// assert_eq!(b.ask().actions, p.actions, "pending until told");
+    /// # Ok::<(), skill_babbling::Error>(())
+    /// ```
     pub fn ask(&mut self) -> Proposal {
         self.propose().clone()
     }
@@ -415,6 +437,30 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
     /// `rollouts` holds one rollout per proposed action, in order. Without a pending proposal,
     /// or with the wrong number of rollouts or an outcome of the wrong length, it is an error
     /// that changes nothing.
+    ///
+    /// ```
+    /// use skill_babbling::core::{
+    ///     BabblingParams, Demonstration, GaussianNoise, Prototypes, Rollout, SkillBabbler,
+    /// };
+    /// use skill_babbling::learners::ElmParams;
+    ///
+    /// // A 2-joint arm with unit links: the hand's position.
+    /// let arm = |q: &[f64]| vec![q[0].cos() + (q[0] + q[1]).cos(), q[0].sin() + (q[0] + q[1]).sin()];
+    /// let mut b = SkillBabbler::builder(
+    ///     BabblingParams::new(5, 0.075),
+    ///     ElmParams::default(),
+    ///     Prototypes::new(2, 0.1)?,
+    ///     GaussianNoise::isotropic(0.1)?,
+    /// )
+    /// .seed(3)
+    /// .start(Demonstration::new(vec![0.5, 1.0], arm(&[0.5, 1.0])))?;
+    /// let p = b.ask();
+    /// let rollouts = p.actions.iter().map(|q| Rollout::outcome(arm(q))).collect();
+    /// let report = b.tell(rollouts)?;
+    /// assert_eq!((report.episode, b.episode()), (1, 1));
+    /// assert!(b.tell(Vec::new()).is_err(), "nothing pending: an error that changes nothing");
+    /// # Ok::<(), skill_babbling::Error>(())
+    /// ```
     pub fn tell(&mut self, rollouts: Vec<Rollout>) -> Result<EpisodeReport> {
         let start = Instant::now();
         let m = self.outcome_dim();
@@ -564,6 +610,49 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
     }
 
     /// Runs episodes on `plant` until `stop` says so or an observer returns [`Control::Stop`].
+    ///
+    /// ```
+    /// use skill_babbling::core::{
+    ///     BabblingParams, Control, EpisodeReport, Frequency, GaussianNoise, Observer, Observers,
+    ///     Plant, Prototypes, Rollout, SkillBabbler, StopReason, StopRule, WorkspaceModel,
+    /// };
+    /// use skill_babbling::learners::ElmParams;
+    ///
+    /// struct Arm;
+    /// impl Plant for Arm {
+    ///     fn action_dim(&self) -> usize { 2 }
+    ///     fn outcome_dim(&self) -> usize { 2 }
+    ///     fn rollout(&self, q: &[f64]) -> Rollout {
+    ///         let (a, b) = (q[0], q[0] + q[1]);
+    ///         Rollout::outcome(vec![a.cos() + b.cos(), a.sin() + b.sin()])
+    ///     }
+    /// }
+    ///
+    /// let mut b = SkillBabbler::builder(
+    ///     BabblingParams::new(10, 0.075),
+    ///     ElmParams::default(),
+    ///     Prototypes::new(2, 0.1)?,
+    ///     GaussianNoise::isotropic(0.1)?,
+    /// )
+    /// .start_on(&Arm, vec![0.5, 1.0])?;
+    /// // An observer: it records the latest episode it was called for.
+    /// struct Count(u64);
+    /// impl<G, W> Observer<SkillBabbler<G, W>> for Count {
+    ///     fn episode(&mut self, _: &SkillBabbler<G, W>, r: &EpisodeReport) -> skill_babbling::Result<Control> {
+    ///         self.0 = r.episode;
+    ///         Ok(Control::Continue)
+    ///     }
+    /// }
+    /// let mut count = Count(0);
+    /// let reason = b.run(
+    ///     &Arm,
+    ///     &StopRule::after(300),
+    ///     &mut Observers::new().with(&mut count, Frequency::Every(10)),
+    /// )?;
+    /// assert_eq!((reason, count.0, b.episode()), (StopReason::Budget, 300, 300));
+    /// assert!(b.workspace().len() > 5);
+    /// # Ok::<(), skill_babbling::Error>(())
+    /// ```
     pub fn run<P: Plant + ?Sized>(
         &mut self,
         plant: &P,

@@ -18,6 +18,28 @@ pub enum Control {
 ///
 /// `B` is the babbler type, so that an observer can query the model and the workspace; it gets
 /// no access to the run's random stream, so observing never changes a run.
+///
+/// ```
+/// use skill_babbling::core::{
+///     Control, EpisodeReport, InverseModel, Observer, SkillBabbler, WorkspaceModel,
+/// };
+///
+/// /// Stops a run once its workspace model holds `max` prototypes.
+/// struct Enough {
+///     max: usize,
+/// }
+/// impl<G: InverseModel, W: WorkspaceModel> Observer<SkillBabbler<G, W>> for Enough {
+///     fn episode(
+///         &mut self,
+///         b: &SkillBabbler<G, W>,
+///         _report: &EpisodeReport,
+///     ) -> skill_babbling::Result<Control> {
+///         Ok(if b.workspace().len() >= self.max { Control::Stop } else { Control::Continue })
+///     }
+/// }
+/// ```
+///
+/// [`SkillBabbler::run`](super::SkillBabbler::run) shows one registered with its frequency.
 pub trait Observer<B: ?Sized> {
     /// Called once before the first episode of a run (also of a resumed one).
     fn start(&mut self, _babbler: &B) -> Result<()> {

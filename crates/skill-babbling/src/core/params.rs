@@ -6,6 +6,16 @@ use serde::{Deserialize, Deserializer, Serialize};
 use std::ops::Deref;
 
 /// Settings that can be checked against their allowed ranges.
+///
+/// ```
+/// use skill_babbling::core::{BabblingParams, Check};
+///
+/// let ok = BabblingParams::new(10, 0.075).check()?; // Valid<BabblingParams>
+/// assert_eq!(ok.rollouts, 10);
+/// let err = BabblingParams::new(0, 0.075).check().unwrap_err();
+/// assert!(err.to_string().contains("rollouts"), "{err}"); // names the setting
+/// # Ok::<(), skill_babbling::Error>(())
+/// ```
 pub trait Check: Sized {
     /// Checks every setting, naming the first one out of range.
     fn check_ref(&self) -> Result<()>;

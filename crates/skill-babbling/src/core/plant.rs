@@ -148,6 +148,30 @@ impl ActionBounds {
 /// babbler or an experiment may hold the plant across threads, hence `Send`. A plant signals a
 /// failed execution with a non-finite outcome: that rollout then gets weight 0 and is never
 /// learned.
+///
+/// ```
+/// use skill_babbling::core::{ActionBounds, Plant, Rollout};
+///
+/// /// A pan-tilt camera: two joint angles (rad) in, where its axis meets a wall 1 m away
+/// /// (m) out.
+/// struct PanTilt {
+///     joints: ActionBounds,
+/// }
+/// impl Plant for PanTilt {
+///     fn action_dim(&self) -> usize { 2 }
+///     fn outcome_dim(&self) -> usize { 2 }
+///     fn action_bounds(&self) -> Option<&ActionBounds> { Some(&self.joints) }
+///     fn rollout(&self, q: &[f64]) -> Rollout {
+///         Rollout::outcome(vec![q[0].tan(), q[1].tan() / q[0].cos()])
+///     }
+/// }
+/// let cam = PanTilt { joints: ActionBounds::new(vec![-0.5; 2], vec![0.5; 2])? };
+/// // The batched rollout (R × N actions, row-major) that the babbler calls once an episode.
+/// let out = cam.rollout_batch(&[0.0, 0.0, 0.1, -0.1], false)?;
+/// assert_eq!(out.len(), 2);
+/// assert!(out[0].outcome.iter().all(|v| v.abs() < 1e-12));
+/// # Ok::<(), skill_babbling::Error>(())
+/// ```
 pub trait Plant: Send + Sync {
     /// Dimension `N` of actions `y`.
     fn action_dim(&self) -> usize;
