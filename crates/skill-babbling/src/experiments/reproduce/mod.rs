@@ -41,6 +41,42 @@ pub const FORMAT: &str = "skill-babbling/reproduction";
 mod tests {
     use super::*;
 
+    /// Every paper value the report's rows use is in `paper_values.toml`.
+    #[test]
+    fn every_paper_value_is_in_its_data_file() {
+        let source = include_str!("report.rs");
+        let mut keys = 0;
+        for (call, is_number) in [("paper(\"", false), ("paper_number(&format!(\"", true)] {
+            for part in source.split(call).skip(1) {
+                let key = part.split('"').next().unwrap();
+                if is_number {
+                    // `via.{id}`: every via study's id.
+                    for id in [
+                        "via-arc",
+                        "via-s",
+                        "via-m",
+                        "via-lasa-angle",
+                        "via-lasa-sshape",
+                        "via-lasa-wshape",
+                    ] {
+                        assert!(
+                            report::paper_number(&format!("via.{id}")).is_finite(),
+                            "{id}"
+                        );
+                    }
+                } else if !key.contains('{') && !key.is_empty() {
+                    assert_ne!(
+                        report::paper(key),
+                        "?",
+                        "`{key}` missing from paper_values.toml"
+                    );
+                }
+                keys += 1;
+            }
+        }
+        assert!(keys >= 12, "found {keys} paper values");
+    }
+
     /// The differences' prose reads from `differences.md`, every topic with its text.
     #[test]
     fn the_differences_read_from_their_markdown_file() {

@@ -129,13 +129,9 @@ pub(super) const LASA_ALL: &str = "lasa-all";
 
 /// The built-in demonstrations and the LASA shapes of Sect. 5.2 (id, title, paper's error in
 /// cm): the arc, S and M shapes, and the LASA shapes that match them (WShape mirrored is the M).
-pub(super) const VIA_SHAPES: [(&str, &str, f64); 3] =
-    [("arc", "arc", 1.8), ("s", "S", 0.8), ("m", "M", 1.7)];
-pub(super) const LASA_SHAPES: [(&str, bool, f64); 3] = [
-    ("Angle", false, 1.8),
-    ("Sshape", false, 0.8),
-    ("WShape", true, 1.7),
-];
+pub(super) const VIA_SHAPES: [(&str, &str); 3] = [("arc", "arc"), ("s", "S"), ("m", "M")];
+pub(super) const LASA_SHAPES: [(&str, bool); 3] =
+    [("Angle", false), ("Sshape", false), ("WShape", true)];
 
 impl ReproducePlan {
     /// Plans the suite in `out`. Without `lasa_dir` (or with a folder that lacks a shape) the
@@ -212,7 +208,7 @@ impl ReproducePlan {
                 c.episodes = 300;
             }
         };
-        for (shape, title, _) in VIA_SHAPES {
+        for (shape, title) in VIA_SHAPES {
             let mut config = Config::preset("via-points")?;
             via_episodes(&mut config);
             set_via(
@@ -232,7 +228,7 @@ impl ReproducePlan {
         }
         let mut skipped = Vec::new();
         let lasa_ok = |dir: &Path, shape: &str| dir.join(format!("{shape}.mat")).is_file();
-        for (shape, mirror, _) in LASA_SHAPES {
+        for (shape, mirror) in LASA_SHAPES {
             let id = format!("via-lasa-{}", shape.to_lowercase());
             let Some(dir) = lasa_dir.filter(|d| lasa_ok(d, shape)) else {
                 skipped.push((id, format!("no LASA data ({shape}.mat)")));

@@ -158,12 +158,8 @@ pub(super) fn rows(plan: &ReproducePlan) -> Result<Vec<Row>> {
     let n_of = |agg: &Aggregate| trials_text(agg.seeds.len());
 
     for (id, paper, episode) in [
-        (HEIGHT_UP, "1.84 cm (one run)", 17),
-        (
-            HEIGHT_NS,
-            "not given; \"less succeeds ... within 20 episodes\", higher variance over trials",
-            20,
-        ),
+        (HEIGHT_UP, paper("height.elbow-up"), 17),
+        (HEIGHT_NS, paper("height.near-singular"), 20),
     ] {
         let Some(s) = study(id) else { continue };
         let agg = aggregate_in(&s.dir(out))?;
@@ -216,19 +212,19 @@ pub(super) fn rows(plan: &ReproducePlan) -> Result<Vec<Row>> {
             };
             row(
                 format!("10 joints, {l}: mean reaching error at episode {end}"),
-                "≈ 2 cm (both learners)",
+                paper("ten-joints.mean"),
                 at(&agg, Some(end), &format!("{set}.mean"), 100.0),
                 "cm",
             );
             row(
                 format!("10 joints, {l}: median reaching error at episode {end}"),
-                "Fig. 6 (no number printed)",
+                paper("ten-joints.median"),
                 at(&agg, Some(end), &format!("{set}.median"), 100.0),
                 "cm",
             );
             row(
                 format!("10 joints, {l}: coverage C at episode {end}"),
-                "almost complete (≈ 100 %)",
+                paper("ten-joints.coverage"),
                 at(&agg, Some(end), &format!("{set}.coverage"), 100.0),
                 "%",
             );
@@ -262,9 +258,9 @@ pub(super) fn rows(plan: &ReproducePlan) -> Result<Vec<Row>> {
                 for r in &l.dofs {
                     let t = pick(r);
                     let paper = if is_error && r.dof == 10 {
-                        "Fig. 7; the ELM \"much more rapid\" than the LLM"
+                        paper("scaling.threshold-ten-joints")
                     } else {
-                        "Fig. 7 (no number printed)"
+                        paper("scaling.threshold")
                     };
                     row(
                         format!("{} joints, {name}: episodes {what}", r.dof),
@@ -295,8 +291,7 @@ pub(super) fn rows(plan: &ReproducePlan) -> Result<Vec<Row>> {
                         (m.clone(), m)
                     }
                 };
-                let paper =
-                    "\"approximately linear\" in N; the LLM's slope \"considerably higher\"";
+                let paper = paper("scaling.line");
                 let note = || "least-squares line through the medians".to_string();
                 row(
                     format!("{name}: episodes {what}, slope of the line"),
@@ -318,12 +313,16 @@ pub(super) fn rows(plan: &ReproducePlan) -> Result<Vec<Row>> {
 
     let via: Vec<(String, f64)> = VIA_SHAPES
         .iter()
-        .map(|(s, _, p)| (format!("via-{s}"), *p))
+        .map(|(s, _)| format!("via-{s}"))
         .chain(
             LASA_SHAPES
                 .iter()
-                .map(|(s, _, p)| (format!("via-lasa-{}", s.to_lowercase()), *p)),
+                .map(|(s, _)| format!("via-lasa-{}", s.to_lowercase())),
         )
+        .map(|id| {
+            let p = paper_number(&format!("via.{id}"));
+            (id, p)
+        })
         .collect();
     for (id, paper) in via {
         let Some(s) = study(&id) else { continue };
@@ -369,7 +368,7 @@ pub(super) fn rows(plan: &ReproducePlan) -> Result<Vec<Row>> {
         };
         row(
             "baseline (demonstration's DMP with an IK goal): collision-free motions".into(),
-            "17 %",
+            paper("bin.baseline-collision-free"),
             base.map_or(
                 Measured::Missing {
                     reason: "no baseline.json".into(),
@@ -380,13 +379,13 @@ pub(super) fn rows(plan: &ReproducePlan) -> Result<Vec<Row>> {
         );
         row(
             format!("collision-free motions at episode {end}"),
-            "100 % (all 64) after about 5000 episodes",
+            paper("bin.collision-free"),
             at(&agg, None, &free, 100.0),
             "%",
         );
         row(
             format!("mean reaching error at episode {end}"),
-            "\"very low\" (Fig. 14, no number printed)",
+            paper("bin.mean"),
             at(&agg, None, &format!("{set}.mean"), 100.0),
             "cm",
         );
@@ -402,7 +401,7 @@ pub(super) fn rows(plan: &ReproducePlan) -> Result<Vec<Row>> {
         })?;
         row(
             "episodes from which on all 64 motions stay collision-free".into(),
-            "about 5000",
+            paper("bin.all-free-from"),
             Measured::threshold(&all_free),
             "episodes",
         );
@@ -474,4 +473,33 @@ pub fn differences() -> &'static [Difference] {
         }
         out
     })
+}
+
+/// The paper's values of the report's rows: `paper_values.toml`.
+fn paper_values() -> &'static toml::Table {
+    static PARSED: std::sync::OnceLock<toml::Table> = std::sync::OnceLock::new();
+    PARSED.get_or_init(|| {
+        include_str!("paper_values.toml")
+            .parse()
+            .expect("paper_values.toml is TOML (a test reads it)")
+    })
+}
+
+/// The entry `key` (`section.name`) of `paper_values.toml`.
+fn paper_value(key: &str) -> Option<&'static toml::Value> {
+    let (section, name) = key.split_once('.')?;
+    paper_values().get(section)?.as_table()?.get(name)
+}
+
+/// The paper's text for the row `key` (a key missing from the file reads as "?", and a test
+/// checks that every key the report uses is there).
+pub(super) fn paper(key: &str) -> &'static str {
+    paper_value(key).and_then(|v| v.as_str()).unwrap_or("?")
+}
+
+/// The paper's number for the row `key` (NaN where the file lacks it; a test checks).
+pub(super) fn paper_number(key: &str) -> f64 {
+    paper_value(key)
+        .and_then(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
+        .unwrap_or(f64::NAN)
 }
