@@ -115,3 +115,24 @@ def test_skill_of_a_hand_built_rust_babbler_loads(tmp_path):
                              check=True, capture_output=True, text=True)
         np.testing.assert_allclose(json.loads(res.stdout)["action"], s.predict(np.array([0.5, 0.5])),
                                    rtol=1e-12)
+
+
+def test_skill_files_of_the_former_python_format_still_load(tmp_path):
+    """Earlier versions saved Python babblers as `skill-babbling/python-skill` v1: the
+    constructor's settings beside the models. The same content in that layout still loads."""
+    b = make_babbler(sb)
+    b.run(arm, episodes=30, progress=False)
+    b.save(tmp_path / "new")
+    new = json.loads((tmp_path / "new" / "skill.json").read_text())
+    old = {
+        "format": "skill-babbling/python-skill",
+        "version": 1,
+        "settings": new["babbler"]["binding"],
+        "model": new["model"],
+        "workspace": new["workspace"],
+    }
+    (tmp_path / "old.json").write_text(json.dumps(old))
+    s = sb.load(tmp_path / "old.json")
+    t = np.array([[0.3, 0.5], [0.1, 0.2]])
+    np.testing.assert_array_equal(s.predict(t), b.predict(t))
+    assert s.experiment is None
