@@ -380,7 +380,7 @@ fn lwr_reach_learns_its_grid_in_2000_episodes() {
 /// built-in ones, by its name alone.
 #[test]
 fn a_task_registered_at_run_time_runs_through_the_harness() {
-    use skill_babbling::core::{ActionBounds, Cancel, Plant, Rollout};
+    use skill_babbling::core::{Cancel, Plant, Rollout};
     use skill_babbling::evaluation::TestSet;
     use skill_babbling::tasks::{Resolved, RunPreset, RunView, Sizes, Task, TaskSetup, registry};
     use std::sync::Arc;
@@ -442,7 +442,6 @@ fn a_task_registered_at_run_time_runs_through_the_harness() {
                 name: "two".into(),
                 point_dim: None,
             };
-            let _ = ActionBounds::new(vec![-1.0; 2], vec![1.0; 2])?;
             Ok(TaskSetup::new(self.plant(s)?, vec![0.0, 0.0], vec![set]))
         }
     }

@@ -271,6 +271,11 @@ mod tests {
     use crate::learners::RlsUpdate;
     use rand::{RngExt, SeedableRng};
 
+    /// The demonstration `(Y1, X1)` the tests start from.
+    fn demo() -> Demonstration {
+        Demonstration::new(Y1.to_vec(), X1.to_vec())
+    }
+
     fn learner(hidden: usize) -> HybridLearner {
         HybridLearner {
             elm: ElmParams {
@@ -312,12 +317,7 @@ mod tests {
     #[test]
     fn global_part_is_the_elm_and_the_sum_is_the_prediction() {
         let l = learner(60);
-        let mut hybrid = l
-            .init(
-                &Demonstration::new(Y1.to_vec(), X1.to_vec()),
-                &mut BabbleRng::seed_from_u64(5),
-            )
-            .unwrap();
+        let mut hybrid = l.init(&demo(), &mut BabbleRng::seed_from_u64(5)).unwrap();
         let mut elm = Elm::new(l.elm.clone(), &X1, &Y1, &mut BabbleRng::seed_from_u64(5)).unwrap();
         // The residual starts at zero: the untrained hybrid is the ELM.
         for x in [[0.1, -0.2], [0.4, 0.3], [-2.0, 1.0]] {
@@ -379,12 +379,7 @@ mod tests {
     fn residual_lowers_the_error_of_a_small_elm() {
         // 20 hidden neurons cannot represent the map; the residual takes up what they leave.
         let l = learner(20);
-        let mut hybrid = l
-            .init(
-                &Demonstration::new(Y1.to_vec(), X1.to_vec()),
-                &mut BabbleRng::seed_from_u64(2),
-            )
-            .unwrap();
+        let mut hybrid = l.init(&demo(), &mut BabbleRng::seed_from_u64(2)).unwrap();
         for b in &batches(3, 400) {
             hybrid.learn(b);
         }
@@ -414,12 +409,7 @@ mod tests {
                 .unwrap(),
                 ..learner(60)
             };
-            let mut hybrid = l
-                .init(
-                    &Demonstration::new(Y1.to_vec(), X1.to_vec()),
-                    &mut BabbleRng::seed_from_u64(8),
-                )
-                .unwrap();
+            let mut hybrid = l.init(&demo(), &mut BabbleRng::seed_from_u64(8)).unwrap();
             let data = batches(9, 1).swap_remove(0);
             hybrid.learn(&data);
             let q = hybrid.elm().leverages().to_vec();
@@ -440,10 +430,7 @@ mod tests {
     #[test]
     fn serde_round_trip_keeps_the_model() {
         let mut hybrid = learner(30)
-            .init(
-                &Demonstration::new(Y1.to_vec(), X1.to_vec()),
-                &mut BabbleRng::seed_from_u64(1),
-            )
+            .init(&demo(), &mut BabbleRng::seed_from_u64(1))
             .unwrap();
         let data = batches(6, 20);
         for b in &data[..10] {
@@ -500,10 +487,7 @@ mod tests {
             assert!(err.contains(name), "{err}");
         }
         let hybrid = learner(10)
-            .init(
-                &Demonstration::new(Y1.to_vec(), X1.to_vec()),
-                &mut BabbleRng::seed_from_u64(1),
-            )
+            .init(&demo(), &mut BabbleRng::seed_from_u64(1))
             .unwrap();
         let mut json: serde_json::Value = serde_json::to_value(&hybrid).unwrap();
         json["params"]["radius"] = 0.5.into();
