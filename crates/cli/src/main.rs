@@ -9,10 +9,11 @@ mod task_flags;
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use progress::Progress;
+use skill_babbling::core::Monitor;
 use skill_babbling::core::Valid;
 use skill_babbling::experiments::config::Config;
 use skill_babbling::experiments::skill::Skill;
-use skill_babbling::experiments::{RunMonitor, RunOptions, TrialsOptions, run, scaling, trials};
+use skill_babbling::experiments::{RunOptions, TrialsOptions, run, scaling, trials};
 use skill_babbling::learners::LearnerKind;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -578,9 +579,7 @@ fn reproduce(
     jobs: Option<usize>,
     quick: bool,
 ) -> Result<Outcome> {
-    use skill_babbling::experiments::reproduce::{
-        ReproduceOptions, ReproducePlan, Size, run_reproduce,
-    };
+    use skill_babbling::paper::{ReproduceOptions, ReproducePlan, Size, run_reproduce};
     let lasa = if no_lasa { None } else { lasa_data(lasa_dir) };
     let size = if quick { Size::Quick } else { Size::Paper };
     let plan = ReproducePlan::new(&out, size, lasa.as_deref())?;

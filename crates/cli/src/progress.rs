@@ -1,10 +1,9 @@
-//! The progress bar and Ctrl-C: a [`RunMonitor`] for the library's runs.
+//! The progress bar and Ctrl-C: a [`Monitor`] for the library's runs.
 
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use skill_babbling::core::EpisodeReport;
+use skill_babbling::core::{EpisodeReport, Monitor};
 use skill_babbling::evaluation::{Evaluation, MetricKey};
-use skill_babbling::experiments::RunMonitor;
 use std::io::IsTerminal;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -77,7 +76,7 @@ impl Progress {
     }
 }
 
-impl RunMonitor for Progress {
+impl Monitor for Progress {
     fn start(&self, episode: u64, budget: u64) {
         if self.shared {
             self.bar.inc(episode);

@@ -6,10 +6,9 @@ use crate::plot;
 use anyhow::{Context, Result};
 use base64::Engine;
 use pulldown_cmark::{CowStr, Event, Options, Parser, Tag};
-use skill_babbling::experiments::reproduce::{
+use skill_babbling::paper::{
     Measured, ReproducePlan, Reproduction, Row, Size, StudyRecord, Work, differences,
 };
-use skill_babbling::experiments::scaling::Scaling;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
@@ -18,38 +17,22 @@ use std::path::{Path, PathBuf};
 pub fn figures(plan: &ReproducePlan) -> Result<Vec<(PathBuf, String)>> {
     let out = plan.out.join("figures");
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-    let mut written: Vec<PathBuf> = Vec::new();
-    let mut via_dirs = Vec::new();
+    // Every study's folder, drawn as `plot` draws any folder: by what it holds and the plant
+    // its settings describe, never by the study's or the task's name. The scaling study adds
+    // its 10-joint groups, whose learning curves are Figs. 5/6.
+    let mut dirs: Vec<PathBuf> = Vec::new();
     for study in &plan.studies {
-        let dir = study.dir(&plan.out);
-        match study.id.as_str() {
-            id if id.starts_with("height-") => {
-                written.extend(plot::height_figure(&dir.join("trial-01"), &out)?);
-            }
-            "scaling" => {
-                let Work::Scaling(s) = &study.work else {
-                    continue;
-                };
-                let ten: Vec<PathBuf> = s
-                    .groups
+        if let Work::Scaling(s) = &study.work {
+            dirs.extend(
+                s.groups
                     .iter()
                     .filter(|g| g.dof == 10)
-                    .map(|g| g.trials.out.clone())
-                    .collect();
-                written.extend(plot::trial_curves(&ten, &out)?);
-                let scaling: Scaling = serde_json::from_str(
-                    &std::fs::read_to_string(dir.join("scaling.json"))
-                        .with_context(|| format!("cannot read {}/scaling.json", dir.display()))?,
-                )?;
-                written.extend(plot::scaling_figure(&scaling, &out)?);
-                written.extend(plot::posture_figure(&scaling, &out)?);
-            }
-            id if id.starts_with("via-") => via_dirs.push(dir),
-            "bin-picking" => written.extend(plot::bin_figures(&[dir], &out)?),
-            _ => {}
+                    .map(|g| g.trials.out.clone()),
+            );
         }
+        dirs.push(study.dir(&plan.out));
     }
-    written.extend(plot::via_figures(&via_dirs, &out)?);
+    let written = plot::figures_of(&dirs, &out)?;
     let mut pngs: Vec<(PathBuf, String)> = written
         .into_iter()
         .filter(|p| p.extension().is_some_and(|e| e == "png"))

@@ -8,10 +8,11 @@ use numpy::ndarray::Array2;
 use pyo3::exceptions::{PyKeyboardInterrupt, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use skill_babbling::core::Monitor;
 use skill_babbling::core::{EpisodeReport, Plant, Rows};
 use skill_babbling::dmp::{Dmp, DmpParams};
 use skill_babbling::evaluation::Evaluation;
-use skill_babbling::experiments::{Config, Experiment, RunMonitor, RunOptions};
+use skill_babbling::experiments::{Config, Experiment, RunOptions};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -204,7 +205,7 @@ pub struct Interrupt {
     pub stopped: AtomicBool,
 }
 
-impl RunMonitor for Interrupt {
+impl Monitor for Interrupt {
     fn episode(&self, _report: &EpisodeReport, _evaluation: Option<&Evaluation>) {}
     fn stop_requested(&self) -> bool {
         if !self.stopped.load(Ordering::Relaxed) {

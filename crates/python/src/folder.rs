@@ -10,9 +10,7 @@ use serde::{Deserialize, Serialize};
 use skill_babbling::core::Plant;
 use skill_babbling::error::{Error, Result};
 use skill_babbling::evaluation::{Evaluator, TestSet};
-use skill_babbling::experiments::{
-    Assembled, RunMonitor, RunOptions, RunSettings, Schedule, run_with,
-};
+use skill_babbling::experiments::{Assembled, RunOptions, RunSettings, Schedule, run_with};
 use skill_babbling::learners::Babbler;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -110,7 +108,7 @@ struct FolderMonitor {
     budget: std::sync::atomic::AtomicU64,
 }
 
-impl RunMonitor for FolderMonitor {
+impl skill_babbling::core::Monitor for FolderMonitor {
     fn start(&self, _episode: u64, budget: u64) {
         self.budget.store(budget, Ordering::Relaxed);
     }

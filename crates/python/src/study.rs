@@ -115,7 +115,7 @@ pub fn run_planned<'py>(
 ) -> PyResult<Bound<'py, PyAny>> {
     let run: PlannedRun = of_json(run, "planned run")?;
     let monitor = Arc::new(Interrupt::default());
-    let m: Arc<dyn skill_babbling::experiments::RunMonitor> = monitor.clone();
+    let m: Arc<dyn skill_babbling::core::Monitor> = monitor.clone();
     let summary = py
         .detach(|| run.run(&out, resume, force, Some(m)))
         .map_err(lib_err)?;

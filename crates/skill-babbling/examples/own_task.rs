@@ -7,7 +7,7 @@
 //! Run with `cargo run --release --example own_task`.
 
 use serde::{Deserialize, Serialize};
-use skill_babbling::core::{ActionBounds, Cancel, Plant, Rollout};
+use skill_babbling::core::{ActionBounds, Monitor, Plant, Rollout};
 use skill_babbling::evaluation::TestSet;
 use skill_babbling::experiments::{Config, RunOptions, Skill, run};
 use skill_babbling::tasks::{Resolved, RunPreset, RunView, Sizes, Task, TaskSetup, registry};
@@ -92,7 +92,7 @@ impl Task for CameraTask {
             joints: ActionBounds::new(vec![-r; 3], vec![r; 3])?,
         }))
     }
-    fn setup(&self, s: &CameraFile, _cancel: &Cancel) -> skill_babbling::Result<TaskSetup> {
+    fn setup(&self, s: &CameraFile, _monitor: &dyn Monitor) -> skill_babbling::Result<TaskSetup> {
         // Test targets: a 5 × 5 grid on the wall within reach of the joints.
         let side: Vec<f64> = (0..5).map(|i| -0.4 + 0.2 * i as f64).collect();
         let targets = side

@@ -70,7 +70,7 @@ pub enum Error {
         /// The limit that was reached.
         episodes: u64,
     },
-    /// Work stopped early because the user asked (see [`crate::core::Cancel`]).
+    /// Work stopped early because the user asked (see [`crate::core::Monitor::check_stop`]).
     #[error("stopped by the user during {during}")]
     Cancelled {
         /// What was running, e.g. "the reach raster of the 1000-joint arm".

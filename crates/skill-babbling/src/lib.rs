@@ -4,7 +4,9 @@
 //! [`core`] holds Algorithm 1 and the traits of its components and knows no task;
 //! [`learners`] the paper's inverse models; [`dmp`] movement primitives; [`evaluation`] the evaluator
 //! of a run and the evaluation measures; [`tasks`] the paper's plants with their test sets;
-//! [`experiments`] the paper's experiments as values, run folders, trials and saved skills.
+//! [`experiments`] the harness: experiments as values, run folders, trials, scaling and saved
+//! skills, for any registered task; [`paper`] the paper's own studies on top of it
+//! (`skill-babbling reproduce`).
 //!
 //! # Quickstart: your own plant, driven through ask and tell
 //!
@@ -70,6 +72,8 @@ pub mod evaluation;
 #[cfg(feature = "experiments")]
 pub mod experiments;
 pub mod learners;
+#[cfg(feature = "experiments")]
+pub mod paper;
 #[allow(unsafe_code)]
 mod simd;
 pub mod tasks;

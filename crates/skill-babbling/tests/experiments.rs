@@ -380,7 +380,7 @@ fn lwr_reach_learns_its_grid_in_2000_episodes() {
 /// built-in ones, by its name alone.
 #[test]
 fn a_task_registered_at_run_time_runs_through_the_harness() {
-    use skill_babbling::core::{Cancel, Plant, Rollout};
+    use skill_babbling::core::{Monitor, Plant, Rollout};
     use skill_babbling::evaluation::TestSet;
     use skill_babbling::tasks::{Resolved, RunPreset, RunView, Sizes, Task, TaskSetup, registry};
     use std::sync::Arc;
@@ -434,7 +434,7 @@ fn a_task_registered_at_run_time_runs_through_the_harness() {
         fn plant(&self, _: &S) -> skill_babbling::Result<Arc<dyn Plant>> {
             Ok(Arc::new(Two))
         }
-        fn setup(&self, s: &S, _: &Cancel) -> skill_babbling::Result<TaskSetup> {
+        fn setup(&self, s: &S, _: &dyn Monitor) -> skill_babbling::Result<TaskSetup> {
             let set = TestSet {
                 targets: vec![vec![0.1 + s.shift, 0.0], vec![0.0, 0.1]],
                 spacing: 0.1,

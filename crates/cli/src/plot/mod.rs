@@ -423,32 +423,10 @@ pub fn posture_figure(s: &Scaling, out: &Path) -> Result<Vec<PathBuf>> {
     save(&PostureFigure { panels }, &out.join("fig8-postures"))
 }
 
-/// Draws every figure that the results in `dirs` allow; returns the files written.
+/// Draws every figure that the results in `dirs` allow; returns the files written, and an
+/// error if there was nothing to draw.
 pub fn plot_all(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    let mut written = Vec::new();
-    for dir in dirs {
-        if dir.join("snapshots").is_dir() {
-            written.extend(height_figure(dir, out)?);
-        }
-        let scaling = dir.join("scaling.json");
-        if scaling.exists() {
-            let s: Scaling = read_json(&scaling, "scaling study")?;
-            written.extend(scaling_figure(&s, out)?);
-            written.extend(posture_figure(&s, out)?);
-        }
-    }
-    let via = via_figures(dirs, out)?;
-    written.extend(bin_figures(dirs, out)?);
-    let others: Vec<PathBuf> = dirs
-        .iter()
-        .filter(|d| via_run(d).ok().flatten().is_none() && !is_bin_run(d))
-        .cloned()
-        .collect();
-    written.extend(via);
-    if !find_aggregates(&others)?.is_empty() {
-        written.extend(trial_curves(&others, out)?);
-    }
+    let written = figures_of(dirs, out)?;
     if written.is_empty() {
         bail!(
             "nothing to plot in {dirs:?}: expected the results of `trials` (aggregate.json), `scaling` \
@@ -456,6 +434,45 @@ pub fn plot_all(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>> {
         );
     }
     Ok(written)
+}
+
+/// Draws every figure that the results in `dirs` allow (none, if they allow none). A folder is
+/// recognised by what it holds (snapshots, `scaling.json`, `aggregate.json`) and by the plant
+/// its saved settings describe; the learning curves gather the folders no other figure took.
+pub fn figures_of(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let mut written = Vec::new();
+    let mut others = Vec::new();
+    for dir in dirs {
+        if let Some(snapshots) = snapshot_run(dir) {
+            written.extend(height_figure(&snapshots, out)?);
+            continue;
+        }
+        let scaling = dir.join("scaling.json");
+        if scaling.exists() {
+            let s: Scaling = read_json(&scaling, "scaling study")?;
+            written.extend(scaling_figure(&s, out)?);
+            written.extend(posture_figure(&s, out)?);
+            continue;
+        }
+        if via_run(dir).ok().flatten().is_none() && !is_bin_run(dir) {
+            others.push(dir.clone());
+        }
+    }
+    let via = via_figures(dirs, out)?;
+    written.extend(bin_figures(dirs, out)?);
+    written.extend(via);
+    if !find_aggregates(&others)?.is_empty() {
+        written.extend(trial_curves(&others, out)?);
+    }
+    Ok(written)
+}
+
+/// The run in `dir` (or its first trial) that kept snapshots, if any.
+fn snapshot_run(dir: &Path) -> Option<PathBuf> {
+    [dir.to_path_buf(), dir.join("trial-01")]
+        .into_iter()
+        .find(|d| d.join("snapshots").is_dir())
 }
 
 /// The settings saved in the run or trials folder `dir` and the plant they describe: the

@@ -16,7 +16,7 @@ from ._core import tasks as _tasks
 
 
 def planar_arm(dof: int = 10, **settings: Any) -> Experiment:
-    """Sect. 4.2: a ``dof``-joint planar arm (links 1/dof m) reaching 2-D positions (m).
+    """Sects. 4.2-4.3: a ``dof``-joint planar arm (links 1/dof m) reaching 2-D positions (m).
     Actions: joint angles (rad), shape (dof,); outcomes: end effector (x, y) in m."""
     return Experiment("planar-arm", {"dof": dof, **settings})
 
@@ -28,7 +28,7 @@ def arm_height(start: str = "elbow-up", **settings: Any) -> Experiment:
 
 
 def via_points(shape: str = "m", lasa_dir: Optional[str] = None, **settings: Any) -> Experiment:
-    """Sect. 4.3: a DMP passing via points; ``shape`` the demonstration ("m" built in, or a
+    """Sect. 5.2: a DMP passing via points; ``shape`` the demonstration ("m" built in, or a
     LASA shape when ``lasa_dir`` holds the LASA data set). Actions: DMP weights; outcomes:
     the via points' positions."""
     via: Dict[str, Any] = dict(settings.pop("via", {}))
@@ -59,7 +59,7 @@ def lwr_reach(**settings: Any) -> Experiment:
 
 
 def bin_picking(**settings: Any) -> Experiment:
-    """Sect. 4.4: a KUKA LWR 4 reaching into a bin without collision. Actions: DMP weights
+    """Sect. 5.3: a KUKA LWR 4 reaching into a bin without collision. Actions: DMP weights
     and goal of 7 joints; outcomes: the tool point (m)."""
     return Experiment("bin-picking", settings or None)
 

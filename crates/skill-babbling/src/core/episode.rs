@@ -39,7 +39,7 @@ impl PartialEq for Proposal {
 }
 
 /// What happened in one episode (lines 4-16 of Algorithm 1).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct EpisodeReport {
     /// Number of episodes run so far, this one included (1 for the first).
     pub episode: u64,

@@ -4,14 +4,15 @@
 //! [`WorkspaceModel`] with its [`SeedSelection`], [`ExplorationNoise`] and any number of extra
 //! [`Criterion`]s, with [`Valid`] [`BabblingParams`], and driven by [`SkillBabbler`]: by hand
 //! through [`SkillBabbler::ask`] and [`SkillBabbler::tell`], or on a [`Plant`] (the forward
-//! model) with [`Observers`].
+//! model) with [`Observers`], watched from outside by a [`Monitor`].
 
 mod babbler;
-mod cancel;
 mod criteria;
 mod episode;
+mod evaluation;
 mod exploration;
 mod model;
+mod monitor;
 mod observer;
 mod params;
 mod plant;
@@ -21,13 +22,14 @@ pub(crate) mod workspace;
 pub use babbler::{
     BabblerState, BabblingParams, MAX_ROLLOUTS, SkillBabbler, SkillBabblerBuilder, predict_clipped,
 };
-pub use cancel::Cancel;
 pub use criteria::{
     Criterion, Direction, Efficiency, EpisodeView, Feasible, InRegion, Softmax, SoftmaxNorm,
 };
 pub use episode::{EpisodeReport, Proposal, StopReason, StopRule};
+pub use evaluation::{ErrorStats, Evaluation, EvaluationLog, MetricKey, SetEvaluation};
 pub use exploration::{ExplorationNoise, GaussianNoise};
 pub use model::{Demonstration, InverseModel, Learner, Samples};
+pub use monitor::{Monitor, Unwatched, Watch};
 pub use observer::{Control, Frequency, Observer, Observers};
 pub use params::{Check, IntoValid, Valid};
 pub use plant::{ActionBounds, Plant, Rollout, Trajectory, batch_rows, rollout_each};

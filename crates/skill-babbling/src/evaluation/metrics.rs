@@ -4,25 +4,8 @@
 //! Evaluation only reads the model and the plant: it never trains and draws no random numbers,
 //! so evaluating during a run cannot change the run.
 
+pub use crate::core::ErrorStats;
 use crate::core::{InverseModel, Plant};
-use serde::{Deserialize, Serialize};
-
-/// Summary of a set of errors (e.g. the reaching errors on one test set).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct ErrorStats {
-    /// Arithmetic mean (infinite if any error is).
-    pub mean: f64,
-    /// 50th percentile.
-    pub median: f64,
-    /// 25th percentile.
-    pub p25: f64,
-    /// 75th percentile.
-    pub p75: f64,
-    /// Largest error.
-    pub max: f64,
-    /// Number of errors summarised.
-    pub count: usize,
-}
 
 /// Mean, quartiles and maximum of `errors`; `None` for an empty slice.
 ///

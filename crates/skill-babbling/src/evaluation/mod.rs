@@ -8,7 +8,5 @@ pub mod coverage;
 mod evaluator;
 pub mod metrics;
 
-pub use evaluator::{
-    ALPHA_PER_SPACING, Evaluation, EvaluationLog, Evaluator, MetricKey, REACHED, RolloutMetric,
-    SetEvaluation, TestSet,
-};
+pub use crate::core::{Evaluation, EvaluationLog, MetricKey, SetEvaluation};
+pub use evaluator::{ALPHA_PER_SPACING, Evaluator, REACHED, RolloutMetric, TestSet};

@@ -4,9 +4,10 @@
 
 use super::config::Config;
 use crate::core::{
-    BabblingParams, Cancel, Check, Criterion, Direction, GaussianNoise, InverseModel, Plant,
-    Prototypes, Valid,
+    BabblingParams, Check, Criterion, Direction, GaussianNoise, InverseModel, Plant, Prototypes,
+    Valid,
 };
+use crate::core::{Monitor, Unwatched};
 use crate::error::{Error, Result};
 use crate::evaluation::coverage::WorkspaceCoverage;
 use crate::evaluation::{Evaluation, Evaluator, RolloutMetric, TestSet};
@@ -44,12 +45,12 @@ impl std::fmt::Debug for Experiment {
 impl Experiment {
     /// The experiment that `config` describes.
     pub fn new(config: Valid<Config>) -> Result<Experiment> {
-        Experiment::with_cancel(config, &Cancel::never())
+        Experiment::watched(config, &Unwatched)
     }
 
     /// [`Experiment::new`] that stops a slow setup (the reach raster of a long arm) with
-    /// [`Error::Cancelled`] once `cancel` asks.
-    pub fn with_cancel(config: Valid<Config>, cancel: &Cancel) -> Result<Experiment> {
+    /// [`Error::Cancelled`] once `monitor` asks.
+    pub fn watched(config: Valid<Config>, monitor: &dyn Monitor) -> Result<Experiment> {
         let c = &*config;
         let TaskSetup {
             plant,
@@ -60,7 +61,7 @@ impl Experiment {
             rollout_metrics,
             noise,
             baseline,
-        } = c.task()?.setup(&c.task, cancel)?;
+        } = c.task()?.setup(&c.task, monitor)?;
         if c.direction {
             criteria.push(Arc::new(Direction));
         }

@@ -8,7 +8,6 @@
 pub mod config;
 pub mod experiment;
 pub mod files;
-pub mod reproduce;
 pub mod run;
 pub mod scaling;
 pub mod skill;
@@ -16,6 +15,6 @@ pub mod trials;
 
 pub use config::{Config, MAX_DOF};
 pub use experiment::Experiment;
-pub use run::{Assembled, RunMonitor, RunOptions, RunSettings, Schedule, Summary, run, run_with};
+pub use run::{Assembled, RunOptions, RunSettings, Schedule, Summary, run, run_with};
 pub use skill::Skill;
 pub use trials::{Aggregate, Spread, TrialsOptions, run_trials, run_trials_by_learner};

@@ -7,8 +7,8 @@ use super::files::{claim, create_dir, read_json, write_atomic, write_json};
 use super::skill::Skill;
 use crate::core::Plant;
 use crate::core::{
-    BabblerState, Cancel, Control, EpisodeReport, Frequency, Observer, Observers, Prototypes,
-    StopReason, StopRule, Valid, WorkspaceModel,
+    BabblerState, Control, EpisodeReport, Frequency, Monitor, Observer, Observers, Prototypes,
+    StopReason, StopRule, Unwatched, Valid, Watch, WorkspaceModel,
 };
 use crate::error::{Error, Result};
 use crate::evaluation::Evaluator;
@@ -21,24 +21,6 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
-/// Watches runs from outside the library (a progress bar, a notebook widget) and may ask them
-/// to stop. Shared by the trials of a study, so it takes `&self`.
-pub trait RunMonitor: Send + Sync {
-    /// A run starts at `episode` (0, or where a resumed run stands) of `budget` episodes.
-    fn start(&self, _episode: u64, _budget: u64) {}
-    /// An episode ended; `evaluation` is the latest evaluation of the run.
-    fn episode(&self, _report: &EpisodeReport, _evaluation: Option<&Evaluation>) {}
-    /// Whether the user asked to stop (the run stops after the current episode, checkpointed).
-    fn stop_requested(&self) -> bool {
-        false
-    }
-    /// Something the user should know that does not stop the run (a run that may outgrow the
-    /// memory).
-    fn warning(&self, _message: &str) {}
-    /// A longer job (`reproduce`) begins its next stage, `what` (e.g. a study's title).
-    fn stage(&self, _what: &str) {}
-}
-
 /// How to run: where, and whether to continue or overwrite.
 #[derive(Clone, Default)]
 pub struct RunOptions {
@@ -49,7 +31,7 @@ pub struct RunOptions {
     /// Overwrite a finished run in `out`.
     pub force: bool,
     /// Progress and interruption, if anyone watches.
-    pub monitor: Option<Arc<dyn RunMonitor>>,
+    pub monitor: Option<Arc<dyn Monitor>>,
 }
 
 /// The format name and version of `checkpoint.json`.
@@ -168,7 +150,7 @@ pub trait RunSettings: Clone + Serialize + serde::de::DeserializeOwned {
     fn check_unchanged(&self, saved: &Self) -> Result<()>;
     /// Refuses a run that cannot fit in memory, and warns `monitor` of one that may outgrow
     /// it, before anything is allocated.
-    fn check_memory(&self, _monitor: Option<&Arc<dyn RunMonitor>>) -> Result<()> {
+    fn check_memory(&self, _monitor: &dyn Monitor) -> Result<()> {
         Ok(())
     }
     /// Saves the learned skill of `babbler` to `path` (`skill.json`).
@@ -212,7 +194,7 @@ impl RunSettings for Config {
     fn check_unchanged(&self, saved: &Self) -> Result<()> {
         unchanged_settings(saved, self)
     }
-    fn check_memory(&self, monitor: Option<&Arc<dyn RunMonitor>>) -> Result<()> {
+    fn check_memory(&self, monitor: &dyn Monitor) -> Result<()> {
         check_memory(self, monitor)
     }
     fn save_skill(&self, babbler: &Babbler, path: &Path) -> Result<()> {
@@ -223,8 +205,8 @@ impl RunSettings for Config {
 /// Runs (or resumes) the experiment of `config` into `opts.out`.
 pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
     let settings = (*config).clone();
-    let (summary, _) = run_with(settings, opts, move |cancel| {
-        let experiment = Experiment::with_cancel(config, cancel)?;
+    let (summary, _) = run_with(settings, opts, move |monitor| {
+        let experiment = Experiment::watched(config, monitor)?;
         Ok(Assembled {
             babbler: experiment.babbler()?,
             evaluator: experiment.evaluator()?,
@@ -238,12 +220,13 @@ pub fn run(config: Valid<Config>, opts: &RunOptions) -> Result<Summary> {
 
 /// Runs (or resumes) into `opts.out` the run that `assemble` builds from `settings`: the run
 /// folder of [`run`] for any plant. `assemble` is called once the folder is claimed and a
-/// resume checked; it should stop early with [`Error::Cancelled`] when its `Cancel` asks.
+/// resume checked; it should stop early with [`Error::Cancelled`] when the monitor it is
+/// given asks (see [`Monitor::check_stop`]), and may tell it its stages.
 /// Returns the summary and the babbler as the run left it.
 pub fn run_with<S: RunSettings>(
     settings: S,
     opts: &RunOptions,
-    assemble: impl FnOnce(&Cancel) -> Result<Assembled>,
+    assemble: impl FnOnce(&dyn Monitor) -> Result<Assembled>,
 ) -> Result<(Summary, Babbler)> {
     let out = &opts.out;
     let schedule = settings.schedule();
@@ -257,7 +240,9 @@ pub fn run_with<S: RunSettings>(
             out.display()
         )));
     }
-    settings.check_memory(opts.monitor.as_ref())?;
+    let unwatched: Arc<dyn Monitor> = Arc::new(Unwatched);
+    let monitor = opts.monitor.clone().unwrap_or(unwatched);
+    settings.check_memory(&*monitor)?;
     let _lock = claim(out, opts.force && !opts.resume)?;
     let log_path = out.join("episodes.jsonl");
     // Everything a resume rests on is checked before any file is touched.
@@ -286,20 +271,13 @@ pub fn run_with<S: RunSettings>(
 
     // A Ctrl-C during a slow setup (the raster of a 1000-joint arm takes a minute) ends it at
     // once; nothing was run, so there is nothing to checkpoint, and a resume starts over.
-    let cancel = match &opts.monitor {
-        Some(m) => {
-            let m = m.clone();
-            Cancel::when(move || m.stop_requested())
-        }
-        None => Cancel::never(),
-    };
     let Assembled {
         mut babbler,
         plant,
         mut evaluator,
         baseline: baseline_evaluation,
         learner,
-    } = assemble(&cancel)?;
+    } = assemble(&monitor)?;
     if let Some(b) = &baseline_evaluation {
         write_json(&out.join("baseline.json"), b)?;
     }
@@ -342,17 +320,13 @@ pub fn run_with<S: RunSettings>(
         &mut checkpoints,
         Frequency::Every(schedule.checkpoint_every),
     );
-    if let Some(monitor) = &opts.monitor {
-        monitor.start(babbler.episode(), schedule.episodes);
-        observers.push(
-            Progress {
-                monitor: monitor.clone(),
-                evaluations: evaluations.clone(),
-            },
-            Frequency::Always,
-        );
-        observers.push(Interruption(monitor.clone()), Frequency::Always);
-    }
+    // The monitor sees every episode and may stop the run after it. It comes last, so that
+    // the episode it stops after is already logged.
+    monitor.start(babbler.episode(), schedule.episodes);
+    observers.push(
+        Watch::new(monitor.clone(), Some(evaluations.clone())),
+        Frequency::Always,
+    );
     let stop = StopRule {
         max_episodes: Some(schedule.episodes),
         patience: schedule.patience,
@@ -360,7 +334,7 @@ pub fn run_with<S: RunSettings>(
     };
     // A Ctrl-C after the setup but before the first episode stops the run there, checkpointed
     // like any other stop.
-    let interrupted = opts.monitor.as_ref().is_some_and(|m| m.stop_requested());
+    let interrupted = monitor.stop_requested();
     let reason = if interrupted {
         StopReason::Observer
     } else {
@@ -408,21 +382,15 @@ pub struct MemoryEstimate {
     pub at_most: u64,
 }
 
-/// The [`MemoryEstimate`] of a run of `config`.
-pub fn memory_estimate(config: &Config) -> MemoryEstimate {
+/// The [`MemoryEstimate`] of a run of `config`; an error where its task cannot say its sizes
+/// (settings it refuses).
+pub fn memory_estimate(config: &Config) -> Result<MemoryEstimate> {
     use crate::learners::LearnerKind;
     // Bytes per stored number: the model, the state in a checkpoint, the checkpoint's text.
     const PER_NUMBER: u64 = 8 + 8 + 20;
     // Action dimension N, outcome dimension M, and the radius and dimension of a ball that
     // holds every outcome, where the task knows them.
-    let sizes = config
-        .task()
-        .and_then(|t| t.sizes(&config.task))
-        .unwrap_or(crate::tasks::Sizes {
-            action_dim: 100,
-            outcome_dim: 3,
-            outcome_ball: None,
-        });
+    let sizes = config.task()?.sizes(&config.task)?;
     let (n, m, region) = (
         sizes.action_dim as u64,
         sizes.outcome_dim as u64,
@@ -458,7 +426,7 @@ pub fn memory_estimate(config: &Config) -> MemoryEstimate {
             (elm().saturating_add(start), elm().saturating_add(most))
         }
     };
-    MemoryEstimate { at_start, at_most }
+    Ok(MemoryEstimate { at_start, at_most })
 }
 
 /// The memory the operating system says is available, where it says so (Linux).
@@ -471,22 +439,20 @@ fn available_memory() -> Option<u64> {
 
 /// Refuses a run that cannot fit in memory, naming the setting that makes it large; warns of
 /// one that may outgrow it.
-fn check_memory(config: &Config, monitor: Option<&Arc<dyn RunMonitor>>) -> Result<()> {
-    let estimate = memory_estimate(config);
+fn check_memory(config: &Config, monitor: &dyn Monitor) -> Result<()> {
+    let estimate = memory_estimate(config)?;
     let Some(have) = available_memory() else {
         return Ok(());
     };
     let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
-    if estimate.at_most > have
-        && let Some(m) = monitor
-    {
+    if estimate.at_most > have {
         let (what, setting, radius) = match config.learner {
             crate::learners::LearnerKind::Hybrid => {
                 ("hybrid", "hybrid.radius", config.hybrid.radius)
             }
             _ => ("LLM", "llm.radius", config.llm.radius),
         };
-        m.warning(&format!(
+        monitor.warning(&format!(
             "the {what} may grow to {:.1} GiB, and {:.1} GiB are available: it adds at most a \
              centre per sample, each at least `{setting}` = {radius} from the others",
             gib(estimate.at_most),
@@ -828,33 +794,6 @@ impl Observer<Babbler> for Snapshots {
     }
 }
 
-/// Reports every episode, with the latest evaluation, to a [`RunMonitor`].
-struct Progress {
-    monitor: Arc<dyn RunMonitor>,
-    evaluations: EvaluationLog,
-}
-
-impl Observer<Babbler> for Progress {
-    fn episode(&mut self, _babbler: &Babbler, report: &EpisodeReport) -> Result<Control> {
-        self.monitor
-            .episode(report, self.evaluations.latest().as_ref());
-        Ok(Control::Continue)
-    }
-}
-
-/// Stops the run after the current episode (checkpointed by the run) when the monitor asks.
-struct Interruption(Arc<dyn RunMonitor>);
-
-impl Observer<Babbler> for Interruption {
-    fn episode(&mut self, _babbler: &Babbler, _report: &EpisodeReport) -> Result<Control> {
-        Ok(if self.0.stop_requested() {
-            Control::Stop
-        } else {
-            Control::Continue
-        })
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -865,7 +804,7 @@ mod tests {
         c.learner = crate::learners::LearnerKind::Elm;
         let elm = 36 * 250 * 250 + 24 * 250 * 10;
         assert_eq!(
-            memory_estimate(&c),
+            memory_estimate(&c).unwrap(),
             MemoryEstimate {
                 at_start: elm,
                 at_most: elm
@@ -874,12 +813,12 @@ mod tests {
         let mut big = c.clone();
         big.elm.hidden = 20_000;
         // About 13.4 GiB: refused on a machine with less available.
-        assert!(memory_estimate(&big).at_start > 13 << 30);
+        assert!(memory_estimate(&big).unwrap().at_start > 13 << 30);
         // The hybrid: the ELM's P from the start, plus its residual, which grows as an LLM.
         let mut hybrid = c.clone();
         hybrid.learner = crate::learners::LearnerKind::Hybrid;
         hybrid.hybrid.radius = 0.1;
-        let e = memory_estimate(&hybrid);
+        let e = memory_estimate(&hybrid).unwrap();
         assert_eq!(e.at_start, elm + 36 * (2 + 20 + 10));
         assert_eq!(e.at_most, elm + (36.0 * 32.0 * 441.0) as u64);
         let mut llm = c;
@@ -887,7 +826,7 @@ mod tests {
         llm.llm.radius = 0.1;
         // 10 joints, 2-D outcomes: 32 numbers a centre; at most (1.05 / 0.05)² = 441 centres.
         let per_centre = 36 * (2 + 20 + 10);
-        let e = memory_estimate(&llm);
+        let e = memory_estimate(&llm).unwrap();
         assert_eq!(e.at_start, per_centre);
         assert_eq!(e.at_most, (per_centre as f64 * 441.0) as u64);
         // A tiny radius: one centre per sample, 20 million samples of a 1000-joint arm.
@@ -895,7 +834,7 @@ mod tests {
         llm.set_task_setting("dof", toml::Value::Integer(1000))
             .unwrap();
         llm.episodes = 2_000_000;
-        let e = memory_estimate(&llm);
+        let e = memory_estimate(&llm).unwrap();
         assert_eq!(e.at_most, 36 * (2 + 2000 + 1000) * 20_000_001);
     }
 }

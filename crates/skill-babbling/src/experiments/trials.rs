@@ -3,7 +3,8 @@
 
 use super::config::Config;
 use super::files::{FolderLock, claim, read_json, write_atomic, write_json};
-use super::run::{self, RunMonitor, RunOptions};
+use super::run::{self, RunOptions};
+use crate::core::Monitor;
 use crate::core::Valid;
 use crate::error::{Error, Result};
 use crate::evaluation::Evaluation;
@@ -98,7 +99,7 @@ pub struct TrialsOptions {
     /// Overwrite finished trials.
     pub force: bool,
     /// Progress and interruption, shared by all trials.
-    pub monitor: Option<Arc<dyn RunMonitor>>,
+    pub monitor: Option<Arc<dyn Monitor>>,
 }
 
 /// One run of a study (a trial): its folder and its resolved settings, as `settings.toml`
@@ -128,7 +129,7 @@ impl PlannedRun {
         out: &Path,
         resume: bool,
         force: bool,
-        monitor: Option<Arc<dyn RunMonitor>>,
+        monitor: Option<Arc<dyn Monitor>>,
     ) -> Result<run::Summary> {
         let opts = RunOptions {
             out: out.to_path_buf(),

@@ -10,7 +10,7 @@
 //!
 //! ```
 //! use serde::{Deserialize, Serialize};
-//! use skill_babbling::core::{ActionBounds, Cancel, Plant, Rollout};
+//! use skill_babbling::core::{ActionBounds, Monitor, Plant, Rollout};
 //! use skill_babbling::evaluation::TestSet;
 //! use skill_babbling::tasks::{RunPreset, Resolved, Sizes, Task, TaskSetup, registry};
 //! use std::sync::Arc;
@@ -46,7 +46,7 @@
 //!     fn plant(&self, _: &LineSettings) -> skill_babbling::Result<Arc<dyn Plant>> {
 //!         Ok(Arc::new(Line(ActionBounds::new(vec![-1.0], vec![1.0])?)))
 //!     }
-//!     fn setup(&self, s: &LineSettings, _: &Cancel) -> skill_babbling::Result<TaskSetup> {
+//!     fn setup(&self, s: &LineSettings, _: &dyn Monitor) -> skill_babbling::Result<TaskSetup> {
 //!         let targets = (0..11).map(|k| vec![-1.0 + 0.2 * k as f64]).collect();
 //!         let set = TestSet { targets, spacing: 0.2, margin: 0.0, name: "line11".into(),
 //!                             point_dim: None };
@@ -59,7 +59,7 @@
 //! # Ok::<(), skill_babbling::Error>(())
 //! ```
 
-use crate::core::{ActionBounds, Cancel, Criterion, GaussianNoise, InverseModel, Plant};
+use crate::core::{ActionBounds, Criterion, GaussianNoise, InverseModel, Monitor, Plant};
 use crate::error::{Error, Result};
 use crate::evaluation::coverage::WorkspaceCoverage;
 use crate::evaluation::{RolloutMetric, TestSet};
@@ -254,8 +254,8 @@ pub trait Task: Send + Sync + 'static {
     /// Just the plant, for queries of a saved skill (no test sets are built).
     fn plant(&self, settings: &Self::Settings) -> Result<Arc<dyn Plant>>;
 
-    /// Everything a run needs; a slow setup stops with [`Error::Cancelled`] once `cancel` asks.
-    fn setup(&self, settings: &Self::Settings, cancel: &Cancel) -> Result<TaskSetup>;
+    /// Everything a run needs; a slow setup stops with [`Error::Cancelled`] once `monitor` asks.
+    fn setup(&self, settings: &Self::Settings, monitor: &dyn Monitor) -> Result<TaskSetup>;
 
     /// The variant in run folders' names, e.g. `-dof10` (default: none).
     fn label(&self, _settings: &Self::Settings) -> String {
@@ -314,7 +314,7 @@ pub trait DynTask: Send + Sync {
     /// See [`Task::plant`].
     fn plant(&self, settings: &toml::Table) -> Result<Arc<dyn Plant>>;
     /// See [`Task::setup`].
-    fn setup(&self, settings: &toml::Table, cancel: &Cancel) -> Result<TaskSetup>;
+    fn setup(&self, settings: &toml::Table, monitor: &dyn Monitor) -> Result<TaskSetup>;
     /// See [`Task::label`].
     fn label(&self, settings: &toml::Table) -> Result<String>;
     /// See [`Task::point_dim`].
@@ -371,8 +371,8 @@ impl<T: Task> DynTask for T {
     fn plant(&self, settings: &toml::Table) -> Result<Arc<dyn Plant>> {
         Task::plant(self, &typed(self, settings)?)
     }
-    fn setup(&self, settings: &toml::Table, cancel: &Cancel) -> Result<TaskSetup> {
-        Task::setup(self, &typed(self, settings)?, cancel)
+    fn setup(&self, settings: &toml::Table, monitor: &dyn Monitor) -> Result<TaskSetup> {
+        Task::setup(self, &typed(self, settings)?, monitor)
     }
     fn label(&self, settings: &toml::Table) -> Result<String> {
         Ok(Task::label(self, &typed(self, settings)?))

@@ -2,7 +2,7 @@
 //! and the run it sets up.
 
 use super::{BinPicking, kuka};
-use crate::core::{Cancel, Check, Feasible, GaussianNoise, Plant, SoftmaxNorm};
+use crate::core::{Check, Feasible, GaussianNoise, Monitor, Plant, SoftmaxNorm};
 use crate::dmp::DmpParams;
 use crate::error::{Error, Result};
 use crate::evaluation::RolloutMetric;
@@ -137,7 +137,7 @@ impl Task for BinPickingTask {
         Ok(Arc::new(bin_task()?))
     }
 
-    fn setup(&self, s: &BinPickingSettings, _cancel: &Cancel) -> Result<TaskSetup> {
+    fn setup(&self, s: &BinPickingSettings, _monitor: &dyn Monitor) -> Result<TaskSetup> {
         let bin = s.bin.clone().unwrap_or_default();
         let task = bin_task()?;
         let mut criteria: Vec<Arc<dyn crate::core::Criterion>> =

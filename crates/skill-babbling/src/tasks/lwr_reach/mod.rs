@@ -8,7 +8,7 @@
 //! joints for three outcome dimensions, so the inverse model must pick one of many postures
 //! for each target; the efficiency criterion of the paper makes that choice consistent.
 
-use crate::core::{ActionBounds, Cancel, Plant, Rollout};
+use crate::core::{ActionBounds, Monitor, Plant, Rollout};
 use crate::error::{Error, Result};
 use crate::evaluation::TestSet;
 use crate::tasks::bin_picking::kuka::{DOF, Lwr4, joint_bounds};
@@ -16,7 +16,7 @@ use crate::tasks::task::{Resolved, RunPreset, RunView, Sizes, Task, TaskSetup};
 use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, PoisonError};
 
 /// Postures sampled to find the reachable grid points.
 pub const REACH_SAMPLES: usize = 200_000;
@@ -56,8 +56,36 @@ impl LwrReach {
 
     /// The grid points of spacing `spacing` (metres) in the region in front of the robot
     /// (x ≥ 0.2 m, |y| ≤ 0.5 m, −0.3 ≤ z ≤ 0.6 m) that the flange reaches (see the module's
-    /// doc); a slow build stops once `cancel` asks.
-    pub fn test_set(&self, spacing: f64, cancel: &Cancel) -> Result<TestSet> {
+    /// doc); a slow build stops once `monitor` asks. The robot is fixed, so each spacing's
+    /// grid is built once a process and shared: the trials of a study would otherwise sample
+    /// the same 200,000 postures each.
+    pub fn test_set(&self, spacing: f64, monitor: &dyn Monitor) -> Result<TestSet> {
+        // One slot per spacing, locked while it is built, so parallel trials wait for the
+        // first one's grid instead of building their own.
+        type Slot = Arc<Mutex<Option<TestSet>>>;
+        static GRIDS: Mutex<Vec<(u64, Slot)>> = Mutex::new(Vec::new());
+        let slot = {
+            let mut grids = GRIDS.lock().unwrap_or_else(PoisonError::into_inner);
+            match grids.iter().find(|(s, _)| *s == spacing.to_bits()) {
+                Some((_, slot)) => slot.clone(),
+                None => {
+                    let slot = Arc::new(Mutex::new(None));
+                    grids.push((spacing.to_bits(), slot.clone()));
+                    slot
+                }
+            }
+        };
+        let mut grid = slot.lock().unwrap_or_else(PoisonError::into_inner);
+        if let Some(set) = &*grid {
+            return Ok(set.clone());
+        }
+        let set = self.build_test_set(spacing, monitor)?;
+        *grid = Some(set.clone());
+        Ok(set)
+    }
+
+    /// [`LwrReach::test_set`] without the cache.
+    fn build_test_set(&self, spacing: f64, monitor: &dyn Monitor) -> Result<TestSet> {
         let cell = |p: [f64; 3]| p.map(|v| (v / REACH_TOLERANCE).floor() as i64);
         // The sampled flange positions by voxel of side REACH_TOLERANCE, so that the samples
         // within the tolerance of a point are in its voxel or the 26 around it.
@@ -67,7 +95,7 @@ impl LwrReach {
         let mut q = [0.0; DOF];
         for i in 0..REACH_SAMPLES {
             if i % 10_000 == 0 {
-                cancel.check("sampling the LWR's reachable space")?;
+                monitor.check_stop("sampling the LWR's reachable space")?;
             }
             for (k, v) in q.iter_mut().enumerate() {
                 *v = lo[k] + (hi[k] - lo[k]) * rng.random::<f64>();
@@ -224,10 +252,10 @@ impl Task for LwrReachTask {
         Ok(Arc::new(LwrReach::new()))
     }
 
-    fn setup(&self, s: &LwrReachFile, cancel: &Cancel) -> Result<TaskSetup> {
+    fn setup(&self, s: &LwrReachFile, monitor: &dyn Monitor) -> Result<TaskSetup> {
         let plant = LwrReach::new();
         let spacing = s.reach.as_ref().map_or(0.1, |r| r.grid_spacing);
-        let set = plant.test_set(spacing, cancel)?;
+        let set = plant.test_set(spacing, monitor)?;
         let demo = plant.demonstration();
         Ok(TaskSetup::new(Arc::new(plant), demo, vec![set]))
     }
@@ -236,11 +264,12 @@ impl Task for LwrReachTask {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::core::Unwatched;
 
     #[test]
     fn the_test_grid_is_reachable_and_in_front() {
         let plant = LwrReach::new();
-        let set = plant.test_set(0.1, &Cancel::never()).unwrap();
+        let set = plant.test_set(0.1, &Unwatched).unwrap();
         assert!(set.targets.len() > 50, "{} targets", set.targets.len());
         for t in &set.targets {
             let r = (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt();

@@ -2,7 +2,7 @@
 //! (Sect. 4.1).
 
 use super::{ArmHeight, PlanarArm, height_targets, paper_sigma_act, paper_workspace};
-use crate::core::{Cancel, Plant};
+use crate::core::{Monitor, Plant};
 use crate::error::{Error, Result};
 use crate::evaluation::coverage::WorkspaceCoverage;
 use crate::tasks::task::{
@@ -78,9 +78,9 @@ impl Task for PlanarArmTask {
         Ok(Arc::new(PlanarArm::paper(s.dof())?))
     }
 
-    fn setup(&self, s: &PlanarArmSettings, cancel: &Cancel) -> Result<TaskSetup> {
+    fn setup(&self, s: &PlanarArmSettings, monitor: &dyn Monitor) -> Result<TaskSetup> {
         let arm = PlanarArm::paper(s.dof())?;
-        let ws = paper_workspace(&arm, cancel)?;
+        let ws = paper_workspace(&arm, monitor)?;
         let home = arm.home_posture();
         let mut setup = TaskSetup::new(Arc::new(arm), home, ws.test_sets);
         setup.workspace_sample = Some(WorkspaceCoverage::from_points(ws.points)?);
@@ -176,7 +176,7 @@ impl Task for ArmHeightTask {
         Ok(Arc::new(ArmHeight::new()))
     }
 
-    fn setup(&self, s: &ArmHeightSettings, _cancel: &Cancel) -> Result<TaskSetup> {
+    fn setup(&self, s: &ArmHeightSettings, _monitor: &dyn Monitor) -> Result<TaskSetup> {
         let task = ArmHeight::new();
         let start = match s.start.unwrap_or(HeightStart::ElbowUp) {
             HeightStart::ElbowUp => task.elbow_up_start(),

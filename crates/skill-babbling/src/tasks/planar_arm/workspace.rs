@@ -7,7 +7,7 @@
 //! that exactly the requested number of points remain.
 
 use super::PlanarArm;
-use crate::core::Cancel;
+use crate::core::{Monitor, Unwatched};
 use crate::error::{Error, Result, check};
 use crate::evaluation::TestSet;
 use rand::{Rng, SeedableRng};
@@ -34,12 +34,12 @@ use std::sync::{Arc, Mutex, PoisonError};
 pub fn reaching_targets(arm: &PlanarArm, margin: f64, count: usize) -> Result<TestSet> {
     check::non_negative("test target margin", margin)?;
     check::at_least("test target count", count, 1)?;
-    ReachRaster::new(arm, &Cancel::never())?.grid_targets(margin, count)
+    ReachRaster::new(arm, &Unwatched)?.grid_targets(margin, count)
 }
 
 /// The two 76-target sets of the paper's planar-arm figures: margin 5 cm (primary) and 10 cm.
 pub fn paper_test_sets(arm: &PlanarArm) -> Result<Vec<TestSet>> {
-    let raster = ReachRaster::new(arm, &Cancel::never())?;
+    let raster = ReachRaster::new(arm, &Unwatched)?;
     Ok(vec![
         raster.grid_targets(0.05, 76)?,
         raster.grid_targets(0.10, 76)?,
@@ -60,14 +60,14 @@ pub struct ArmWorkspace {
 
 /// The test sets and the workspace sample of `arm`, from one raster. The raster of a long arm
 /// takes a while (about a minute for 1000 joints), so it stops early with
-/// [`Error::Cancelled`] once `cancel` asks.
+/// [`Error::Cancelled`] once `monitor` asks.
 ///
 /// The result depends on the arm alone, so the process keeps the latest [`CACHED_ARMS`] arms'
 /// workspaces and hands out copies: a study runs many trials of the same arms (the scaling
 /// study 20 of each of 5 arms), and rastering took 0.11 s for 10 joints to 0.40 s for 50,
 /// about a third of the scaling study's run time. Trials that start together wait for the one
 /// that rasters their arm.
-pub fn paper_workspace(arm: &PlanarArm, cancel: &Cancel) -> Result<ArmWorkspace> {
+pub fn paper_workspace(arm: &PlanarArm, monitor: &dyn Monitor) -> Result<ArmWorkspace> {
     let slot = {
         let mut cache = WORKSPACES.lock().unwrap_or_else(PoisonError::into_inner);
         match cache.iter().find(|(a, _)| a == arm) {
@@ -87,7 +87,7 @@ pub fn paper_workspace(arm: &PlanarArm, cancel: &Cancel) -> Result<ArmWorkspace>
     if let Some(ws) = &*cached {
         return Ok(ws.clone());
     }
-    let ws = rasterise_workspace(arm, cancel)?;
+    let ws = rasterise_workspace(arm, monitor)?;
     *cached = Some(ws.clone());
     Ok(ws)
 }
@@ -102,8 +102,8 @@ type WorkspaceSlot = Arc<Mutex<Option<ArmWorkspace>>>;
 static WORKSPACES: Mutex<Vec<(PlanarArm, WorkspaceSlot)>> = Mutex::new(Vec::new());
 
 /// [`paper_workspace`] without the cache.
-fn rasterise_workspace(arm: &PlanarArm, cancel: &Cancel) -> Result<ArmWorkspace> {
-    let raster = ReachRaster::new(arm, cancel)?;
+fn rasterise_workspace(arm: &PlanarArm, monitor: &dyn Monitor) -> Result<ArmWorkspace> {
+    let raster = ReachRaster::new(arm, monitor)?;
     let test_sets = vec![
         raster.grid_targets(0.05, 76)?,
         raster.grid_targets(0.10, 76)?,
@@ -174,9 +174,9 @@ struct ReachRaster {
 }
 
 impl ReachRaster {
-    fn new(arm: &PlanarArm, cancel: &Cancel) -> Result<Self> {
+    fn new(arm: &PlanarArm, monitor: &dyn Monitor) -> Result<Self> {
         let samples = SAMPLES_BASE + SAMPLES_PER_JOINT * (arm.dof() - 1);
-        ReachRaster::with_samples(arm, samples, cancel)
+        ReachRaster::with_samples(arm, samples, monitor)
     }
 
     /// Rasters the reachable set from `samples` postures.
@@ -186,9 +186,9 @@ impl ReachRaster {
     /// 1's range. The tips are binned in polar coordinates, each ring is dilated by that range
     /// (exact, and it closes the gaps between samples along the arcs), and the Cartesian raster
     /// reads the rings. Only the radial direction then needs dense samples.
-    fn with_samples(arm: &PlanarArm, samples: usize, cancel: &Cancel) -> Result<Self> {
+    fn with_samples(arm: &PlanarArm, samples: usize, monitor: &dyn Monitor) -> Result<Self> {
         let cell = arm.reach() / CELLS_PER_REACH;
-        let polar = PolarMarks::sample(arm, cell, samples, cancel)?;
+        let polar = PolarMarks::sample(arm, cell, samples, monitor)?;
         Ok(ReachRaster::from_polar(arm, polar))
     }
 
@@ -476,9 +476,9 @@ struct PolarMarks {
 impl PolarMarks {
     /// Bins the tips of `samples` postures of joints 2..N (see [`draw_posture`]) drawn from
     /// the fixed-seed generator.
-    /// Polls `cancel` every few thousand samples: the samples grow with the joints, and their
+    /// Polls `monitor` every few thousand samples: the samples grow with the joints, and their
     /// cost with the joints too, so a 1000-joint arm takes about a minute.
-    fn sample(arm: &PlanarArm, dr: f64, samples: usize, cancel: &Cancel) -> Result<Self> {
+    fn sample(arm: &PlanarArm, dr: f64, samples: usize, monitor: &dyn Monitor) -> Result<Self> {
         let reach = arm.reach();
         let nr = (reach / dr).round() as usize + 2;
         // Arc of a bin at full reach ≤ one ring width.
@@ -534,7 +534,7 @@ impl PolarMarks {
         let mut level = vec![0usize; shape];
         for s in 0..samples {
             if s % 4096 == 0 {
-                cancel.check("the reach raster of the arm (its test targets)")?;
+                monitor.check_stop("the reach raster of the arm (its test targets)")?;
             }
             draw_posture(&mut rng, s, &mut level);
             let (mut c, mut sn) = (1.0, 0.0);
@@ -930,10 +930,10 @@ mod tests {
     #[test]
     fn cached_workspaces_equal_fresh_ones() {
         let arm = PlanarArm::paper(3).unwrap();
-        let fresh = rasterise_workspace(&arm, &Cancel::never()).unwrap();
+        let fresh = rasterise_workspace(&arm, &Unwatched).unwrap();
         let copies: Vec<ArmWorkspace> = std::thread::scope(|s| {
             let calls: Vec<_> = (0..3)
-                .map(|_| s.spawn(|| paper_workspace(&arm, &Cancel::never()).unwrap()))
+                .map(|_| s.spawn(|| paper_workspace(&arm, &Unwatched).unwrap()))
                 .collect();
             calls.into_iter().map(|c| c.join().unwrap()).collect()
         });
@@ -944,14 +944,14 @@ mod tests {
         let mut narrow = arm.clone();
         narrow.bounds =
             crate::core::ActionBounds::new(vec![-0.2, 0.0, 0.0], vec![0.2, 1.0, 1.0]).unwrap();
-        let other = paper_workspace(&narrow, &Cancel::never()).unwrap();
+        let other = paper_workspace(&narrow, &Unwatched).unwrap();
         assert!(other.points.len() < fresh.points.len());
     }
 
     #[test]
     fn raster_matches_known_boundaries() {
         let arm = PlanarArm::paper(10).unwrap();
-        let raster = ReachRaster::new(&arm, &Cancel::never()).unwrap();
+        let raster = ReachRaster::new(&arm, &Unwatched).unwrap();
         let cell = raster.cell;
         // Straight ahead, the nearest boundary is the unit circle of the stretched arm.
         for r in [0.85, 0.9, 0.95, 0.99] {
@@ -965,7 +965,7 @@ mod tests {
         );
 
         // Two equal links with full ranges reach the whole unit disk.
-        let disk = ReachRaster::new(ArmHeight::new().arm(), &Cancel::never()).unwrap();
+        let disk = ReachRaster::new(ArmHeight::new().arm(), &Unwatched).unwrap();
         for p in [[0.0, 0.0], [0.5, 0.3], [-0.7, -0.2], [0.0, 0.97]] {
             let want = 1.0 - norm(&p);
             let d = disk.depth_at(p[0], p[1]);
@@ -976,7 +976,7 @@ mod tests {
         }
         // The 2-joint paper arm has a true hole in front of its base (it needs joint 1 beyond
         // ±0.3π to put the tip at (0.2, 0)): the gap filling must leave it.
-        let two = ReachRaster::new(&PlanarArm::paper(2).unwrap(), &Cancel::never()).unwrap();
+        let two = ReachRaster::new(&PlanarArm::paper(2).unwrap(), &Unwatched).unwrap();
         assert!(two.depth_at(0.2, 0.0) <= 0.0);
         assert!(two.depth_at(0.9, 0.0) > 0.09);
     }
@@ -985,7 +985,7 @@ mod tests {
     fn more_samples_move_the_targets_by_less_than_a_millimetre() {
         let arm = PlanarArm::paper(10).unwrap();
         let samples = SAMPLES_BASE + SAMPLES_PER_JOINT * 9;
-        let fine = ReachRaster::with_samples(&arm, 4 * samples, &Cancel::never()).unwrap();
+        let fine = ReachRaster::with_samples(&arm, 4 * samples, &Unwatched).unwrap();
         for set in ten_joint_sets() {
             let other = fine.grid_targets(set.margin, 76).unwrap();
             assert_eq!(other.targets.len(), 76);

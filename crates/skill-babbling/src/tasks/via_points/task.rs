@@ -3,7 +3,7 @@
 //! it sets up.
 
 use super::{Shape, ViaPointTask, builtin_demo};
-use crate::core::{Cancel, Check, Plant, SoftmaxNorm};
+use crate::core::{Check, Monitor, Plant, SoftmaxNorm};
 use crate::dmp::DmpParams;
 use crate::error::{Error, Result};
 use crate::evaluation::{MetricKey, RolloutMetric};
@@ -236,7 +236,7 @@ impl Task for ViaPointsTask {
         Ok(Arc::new(via_task(&s.via.clone().unwrap_or_default())?))
     }
 
-    fn setup(&self, s: &ViaPointsSettings, _cancel: &Cancel) -> Result<TaskSetup> {
+    fn setup(&self, s: &ViaPointsSettings, _monitor: &dyn Monitor) -> Result<TaskSetup> {
         let via = s.via.clone().unwrap_or_default();
         let task = via_task(&via)?;
         let mut criteria: Vec<Arc<dyn crate::core::Criterion>> = Vec::new();

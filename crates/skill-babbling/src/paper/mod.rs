@@ -1,4 +1,9 @@
-//! The paper's whole evaluation as one job (`skill-babbling reproduce`): every experiment of
+//! The paper's whole evaluation as one job (`skill-babbling reproduce`). This is the one
+//! module above the harness that names the paper's tasks: its studies are the paper's, so
+//! they are written here as the paper has them, and reach each task through the registry
+//! like any user's study.
+//!
+//! The suite: every experiment of
 //! Sects. 4-5 with the paper's trial counts, run one study after another in one folder, and
 //! every number the paper reports read back from the results, beside the paper's value.
 //!
@@ -13,10 +18,10 @@
 //! and memory) and [`report`] (the paper's numbers beside the measured ones, and the
 //! differences from the paper, whose prose is `differences.md`).
 
+use crate::core::Monitor;
 use crate::error::{Error, Result};
 use crate::experiments::config::Config;
 use crate::experiments::files::{claim, read_json, write_json};
-use crate::experiments::run::RunMonitor;
 use crate::experiments::scaling::{self, LinearFit, ScalingPlan, Threshold};
 use crate::experiments::trials::{self, Aggregate, Spread, TrialsOptions, TrialsPlan};
 use crate::learners::LearnerKind;

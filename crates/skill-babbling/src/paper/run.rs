@@ -13,7 +13,7 @@ pub struct ReproduceOptions {
     /// Overwrite a finished suite.
     pub force: bool,
     /// Progress and interruption.
-    pub monitor: Option<Arc<dyn RunMonitor>>,
+    pub monitor: Option<Arc<dyn Monitor>>,
 }
 
 /// What one study cost, from `STUDY/study.json`.
