@@ -17,7 +17,7 @@ use skill_babbling::experiments::{RunOptions, TrialsOptions, run, scaling, trial
 use skill_babbling::learners::LearnerKind;
 use std::path::PathBuf;
 use std::sync::Arc;
-use task_flags::{TaskFlags, task_name};
+use task_flags::{TaskFlags, strategy_name, task_name};
 
 /// A learner, as named on the command line.
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -70,6 +70,10 @@ struct Settings {
     /// comma-separated list, e.g. elm,llm,hybrid).
     #[arg(long, value_delimiter = ',')]
     learner: Vec<Learner>,
+    /// Exploration strategy: skill-babbling (the paper's, the default) or one of the field's
+    /// other methods (docs/strategies.md).
+    #[arg(long, value_parser = strategy_name())]
+    strategy: Option<String>,
     /// The task's own settings (each task's shortcuts; `--set KEY=VALUE` for any).
     #[command(flatten)]
     task: TaskFlags,
@@ -286,6 +290,9 @@ impl Settings {
         if let Some(&l) = self.learner.first() {
             c.learner = l.into();
         }
+        if let Some(s) = &self.strategy {
+            c.strategy = s.parse()?;
+        }
         Ok(c.resolve()?)
     }
 
@@ -299,10 +306,14 @@ impl Settings {
             let Some(dir) = &output.out else {
                 bail!("--resume needs --out DIR, the folder of the run to continue");
             };
-            if self.config.is_some() || !self.task.is_empty() || self.seed.is_some() {
+            if self.config.is_some()
+                || !self.task.is_empty()
+                || self.seed.is_some()
+                || self.strategy.is_some()
+            {
                 bail!(
-                    "--resume continues with the run's own settings: drop --config, --seed and \
-                     the task's flags ({})",
+                    "--resume continues with the run's own settings: drop --config, --seed, \
+                     --strategy and the task's flags ({})",
                     self.task.given().join(", ")
                 );
             }

@@ -18,6 +18,15 @@ pub fn task_name() -> PossibleValuesParser {
     )
 }
 
+/// Every exploration strategy's name, with its help.
+pub fn strategy_name() -> PossibleValuesParser {
+    PossibleValuesParser::new(
+        skill_babbling::strategies::StrategyKind::ALL
+            .into_iter()
+            .map(|k| PossibleValue::new(k.name()).help(k.about())),
+    )
+}
+
 /// Every registered task's flags, each flag once (the first task that declares it gives
 /// its help), in registration order.
 fn all_flags() -> Vec<TaskFlag> {

@@ -176,62 +176,90 @@ fn hybrid_runs_queries_and_resumes_exactly() {
 }
 
 /// Ctrl-C stops a run after its episode with exit code 130 and a checkpoint; resuming it to a
-/// larger budget gives the same episodes as a run that was never stopped.
+/// larger budget gives the same episodes as a run that was never stopped, with every
+/// exploration strategy (their goal paths, regions, memories and noise factors are in the
+/// checkpoint).
 #[test]
-fn ctrl_c_exits_130_and_resumes_exactly() {
-    let (a, b) = (tmp("sigint-a"), tmp("sigint-b"));
-    let (sa, sb) = (a.to_str().unwrap(), b.to_str().unwrap());
-    let mut child = bin()
-        .args([
+fn ctrl_c_exits_130_and_resumes_exactly_with_every_strategy() {
+    let config = tmp("sigint-strategies.toml");
+    std::fs::write(&config, "checkpoint_every = 10\ncheckpoint_seconds = 0.0\n").unwrap();
+    let cfg = config.to_str().unwrap();
+    for strategy in &skill_babbling::strategies::StrategyKind::ALL {
+        let strategy = strategy.name();
+        let (a, b) = (
+            tmp(&format!("sigint-{strategy}-a")),
+            tmp(&format!("sigint-{strategy}-b")),
+        );
+        let (sa, sb) = (a.to_str().unwrap(), b.to_str().unwrap());
+        let common = ["run", "planar-arm", "--dof", "3", "--strategy", strategy];
+        let mut child = spawn_quiet(
+            &[
+                &common[..],
+                &["--episodes", "100000000", "--config", cfg, "--out", sa],
+            ]
+            .concat(),
+        );
+        wait_for_file(&a.join("checkpoint.json"), 60);
+        ctrl_c(&child);
+        let status = wait_at_most(
+            &mut child,
+            std::time::Duration::from_secs(30),
+            "a run after Ctrl-C",
+        );
+        assert_eq!(status.code(), Some(130), "{strategy}: {status:?}");
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(a.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(summary["strategy"], strategy);
+        let budget = (summary["episodes"].as_u64().unwrap() + 25).to_string();
+        let r = run(&[
             "run",
             "planar-arm",
-            "--dof",
-            "3",
-            "--episodes",
-            "100000000",
             "--out",
             sa,
-        ])
+            "--resume",
+            "--episodes",
+            &budget,
+        ]);
+        assert!(r.status.success(), "{strategy}: {}", stderr(&r));
+        let r = run(&[
+            &common[..],
+            &["--episodes", &budget, "--config", cfg, "--out", sb],
+        ]
+        .concat());
+        assert!(r.status.success(), "{strategy}: {}", stderr(&r));
+        assert_eq!(
+            episodes_without_timing(&a),
+            episodes_without_timing(&b),
+            "{strategy}"
+        );
+        std::fs::remove_dir_all(&a).unwrap();
+        std::fs::remove_dir_all(&b).unwrap();
+    }
+    std::fs::remove_file(&config).unwrap();
+}
+
+/// Waits until `path` exists; fails the test after `seconds`.
+fn wait_for_file(path: &Path, seconds: u64) {
+    let started = std::time::Instant::now();
+    while !path.exists() {
+        assert!(
+            started.elapsed().as_secs() < seconds,
+            "no {} after {seconds} s",
+            path.display()
+        );
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+}
+
+/// The tool with `args`, its output discarded, running.
+fn spawn_quiet(args: &[&str]) -> std::process::Child {
+    bin()
+        .args(args)
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()
-        .unwrap();
-    let started = std::time::Instant::now();
-    while !a.join("checkpoint.json").exists() {
-        assert!(started.elapsed().as_secs() < 60, "no checkpoint after 60 s");
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    ctrl_c(&child);
-    let status = child.wait().unwrap();
-    assert_eq!(status.code(), Some(130), "exit status {status:?}");
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(a.join("summary.json")).unwrap()).unwrap();
-    let done = summary["episodes"].as_u64().unwrap();
-    let budget = (done + 25).to_string();
-    let r = run(&[
-        "run",
-        "planar-arm",
-        "--out",
-        sa,
-        "--resume",
-        "--episodes",
-        &budget,
-    ]);
-    assert!(r.status.success(), "{}", stderr(&r));
-    let r = run(&[
-        "run",
-        "planar-arm",
-        "--dof",
-        "3",
-        "--episodes",
-        &budget,
-        "--out",
-        sb,
-    ]);
-    assert!(r.status.success(), "{}", stderr(&r));
-    assert_eq!(episodes_without_timing(&a), episodes_without_timing(&b));
-    std::fs::remove_dir_all(&a).unwrap();
-    std::fs::remove_dir_all(&b).unwrap();
+        .unwrap()
 }
 
 /// Waits at most `limit` for `child` to exit; kills it and fails the test if it does not.
@@ -266,14 +294,7 @@ fn ctrl_c_during_a_slow_setup_exits_at_once() {
         .spawn()
         .unwrap();
     // settings.toml is written just before the setup starts.
-    let started = std::time::Instant::now();
-    while !dir.join("settings.toml").exists() {
-        assert!(
-            started.elapsed().as_secs() < 30,
-            "no settings.toml after 30 s"
-        );
-        std::thread::sleep(std::time::Duration::from_millis(10));
-    }
+    wait_for_file(&dir.join("settings.toml"), 30);
     std::thread::sleep(std::time::Duration::from_millis(200));
     let sent = std::time::Instant::now();
     ctrl_c(&child);
@@ -296,21 +317,25 @@ fn ctrl_c_during_a_slow_setup_exits_at_once() {
 }
 
 /// SIGKILL at random moments of a run, each followed by `--resume` until it finishes: every
-/// resumed run equals the uninterrupted one (timing aside). `scripts/kill-resume` does the
-/// same at the size (20 kills of 2000-episode runs, bin picking and trials too).
+/// resumed run equals the uninterrupted one (timing aside), with every exploration strategy
+/// (each keeps state of its own in the checkpoint). `scripts/kill-resume` does the same at the
+/// issue's size (20 kills of 2000-episode runs, bin picking and trials too).
 #[test]
 fn sigkill_at_random_moments_then_resume_equals_an_uninterrupted_run() {
     let config = tmp("sigkill-config.toml");
     // Checkpoints every 20 episodes (not every 5 s), so that kills land between many of them.
     std::fs::write(&config, "checkpoint_every = 20\ncheckpoint_seconds = 0.0\n").unwrap();
-    let args = |out: &Path| -> Vec<String> {
+    let episodes = 300;
+    let args = |out: &Path, strategy: &str| -> Vec<String> {
         [
             "run",
             "planar-arm",
             "--dof",
             "4",
             "--episodes",
-            "600",
+            &episodes.to_string(),
+            "--strategy",
+            strategy,
             "--config",
         ]
         .iter()
@@ -322,9 +347,6 @@ fn sigkill_at_random_moments_then_resume_equals_an_uninterrupted_run() {
         ])
         .collect()
     };
-    let reference = tmp("sigkill-ref");
-    let r = bin().args(args(&reference)).output().unwrap();
-    assert!(r.status.success(), "{}", stderr(&r));
     let final_eval = |dir: &Path| -> serde_json::Value {
         let s: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
@@ -337,19 +359,21 @@ fn sigkill_at_random_moments_then_resume_equals_an_uninterrupted_run() {
         .unwrap()
         .subsec_nanos() as f64
         / 1e9;
+    let strategies = skill_babbling::strategies::StrategyKind::ALL;
     let mut mid_run = 0;
-    for k in 0..4 {
+    for (k, strategy) in strategies.iter().enumerate() {
+        let strategy = strategy.name();
+        let reference = tmp(&format!("sigkill-ref-{strategy}"));
+        let r = bin().args(args(&reference, strategy)).output().unwrap();
+        assert!(r.status.success(), "{strategy}: {}", stderr(&r));
         // The episode after which the kill comes (the log is flushed every 20 episodes), so
         // that the moments spread over the run however loaded the machine is.
-        let after = 20 + ((k as f64 + shift) / 4.0 * 540.0) as usize;
-        let at = format!("episode {after}+");
+        let spread = (episodes - 40) as f64;
+        let after = 20 + (((k as f64 + shift) / strategies.len() as f64) * spread) as usize;
+        let at = format!("{strategy}, episode {after}+");
         let dir = tmp(&format!("sigkill-{k}"));
-        let mut child = bin()
-            .args(args(&dir))
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .unwrap();
+        let args = args(&dir, strategy);
+        let mut child = spawn_quiet(&args.iter().map(String::as_str).collect::<Vec<_>>());
         let log = dir.join("episodes.jsonl");
         while child.try_wait().unwrap().is_none()
             && std::fs::read(&log).map_or(0, |b| b.iter().filter(|&&c| c == b'\n').count()) < after
@@ -361,7 +385,7 @@ fn sigkill_at_random_moments_then_resume_equals_an_uninterrupted_run() {
         if let Ok(text) = std::fs::read_to_string(dir.join("checkpoint.json")) {
             let c: serde_json::Value = serde_json::from_str(&text).expect("a whole checkpoint");
             let e = c["state"]["episode"].as_u64().unwrap();
-            mid_run += usize::from(e > 0 && e < 600);
+            mid_run += usize::from(e > 0 && e < episodes);
         }
         let mut tries = 0;
         while !dir.join("summary.json").exists() {
@@ -390,13 +414,14 @@ fn sigkill_at_random_moments_then_resume_equals_an_uninterrupted_run() {
         );
         assert_eq!(final_eval(&dir), final_eval(&reference), "kill at {at:?}");
         std::fs::remove_dir_all(&dir).unwrap();
+        std::fs::remove_dir_all(&reference).unwrap();
     }
     // Most kills land after a checkpoint and before the end (one may come too late).
     assert!(
-        mid_run >= 3,
-        "only {mid_run} of 4 kills fell between checkpoints"
+        mid_run + 2 >= strategies.len(),
+        "only {mid_run} of {} kills fell between checkpoints",
+        strategies.len()
     );
-    std::fs::remove_dir_all(&reference).unwrap();
     std::fs::remove_file(&config).unwrap();
 }
 

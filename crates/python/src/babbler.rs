@@ -9,12 +9,14 @@ use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyTuple};
 use serde::{Deserialize, Serialize};
+use skill_babbling::Babbler;
 use skill_babbling::core::{
     ActionBounds, BabblerState, BabblingParams, Check, Demonstration, EpisodeReport, GaussianNoise,
-    Plant, Proposal, Prototypes, Rows, WorkspaceModel, predict_clipped,
+    Plant, Proposal, Prototypes, Rows, SkillBabbler, WorkspaceModel, predict_clipped,
 };
 use skill_babbling::experiments::{Config, Experiment, Skill};
-use skill_babbling::learners::{AnyLearner, AnyModel, Babbler, ElmParams, HybridParams, LlmParams};
+use skill_babbling::learners::{AnyLearner, AnyModel, ElmParams, HybridParams, LlmParams};
+use skill_babbling::strategies::{AnyStrategy, StrategyKind, StrategySettings};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -42,7 +44,14 @@ pub struct Settings {
     pub sigma_act: Sigma,
     pub sigma_task: f64,
     pub bounds: Option<(Vec<f64>, Vec<f64>)>,
+    /// The box valid outcomes lie in (absent in settings saved before it could be given).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub outcome_bounds: Option<(Vec<f64>, Vec<f64>)>,
     pub learner: AnyLearner,
+    /// The exploration strategy as it starts (absent in settings saved before strategies
+    /// could be chosen: the paper's).
+    #[serde(default)]
+    pub strategy: AnyStrategy,
     pub seed: u64,
     pub parallel: bool,
 }
@@ -125,6 +134,87 @@ fn learner_arg(obj: Option<&Bound<'_, PyAny>>, gamma: f64) -> PyResult<AnyLearne
     serde_json::from_value(value).map_err(|e| PyValueError::new_err(format!("`learner`: {e}")))
 }
 
+/// A `(lower, upper)` argument called `name`, each of length `len`.
+fn box_arg(b: &Bound<'_, PyAny>, name: &str, len: usize) -> PyResult<(Vec<f64>, Vec<f64>)> {
+    let (lo, hi): (Bound<'_, PyAny>, Bound<'_, PyAny>) = b.extract().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "`{name}` must be a pair (lower ({len},), upper ({len},))"
+        ))
+    })?;
+    Ok((
+        vector(&lo, &format!("{name}[0] (lower)"), Some(len))?,
+        vector(&hi, &format!("{name}[1] (upper)"), Some(len))?,
+    ))
+}
+
+/// The `strategy` argument: `None` (the paper's), a name, or a dict with the name under
+/// `"kind"` and the strategy's settings beside it (or under its sections' names, such as
+/// `"competence-seeds"`, for a strategy with several).
+fn strategy_arg(obj: Option<&Bound<'_, PyAny>>) -> PyResult<AnyStrategy> {
+    let Some(obj) = obj else {
+        return Ok(AnyStrategy::default());
+    };
+    let names = || {
+        StrategyKind::ALL
+            .iter()
+            .map(|k| format!("\"{k}\""))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let (kind, rest) = if let Ok(name) = obj.extract::<String>() {
+        (name, serde_json::Map::new())
+    } else if obj.is_instance_of::<pyo3::types::PyDict>() {
+        let serde_json::Value::Object(mut map) = from_python(obj, "strategy")? else {
+            unreachable!("a dict is a JSON object")
+        };
+        match map.remove("kind") {
+            Some(serde_json::Value::String(k)) => (k, map),
+            _ => {
+                return Err(PyValueError::new_err(format!(
+                    "`strategy` dict needs \"kind\": one of {}",
+                    names()
+                )));
+            }
+        }
+    } else {
+        return Err(PyTypeError::new_err(format!(
+            "`strategy` must be a name ({}) or a dict with \"kind\", got {}",
+            names(),
+            obj.repr()?
+        )));
+    };
+    let kind: StrategyKind = kind.parse().map_err(lib_err)?;
+    let sections = [
+        "competence-seeds",
+        "adaptive-noise",
+        "goal-babbling",
+        "random-goal-nn",
+        "sagg-riac",
+    ];
+    let own = sections.contains(&kind.name()).then(|| kind.name());
+    let mut settings = serde_json::Map::new();
+    let mut flat = serde_json::Map::new();
+    for (k, v) in rest {
+        if sections.contains(&k.as_str()) {
+            settings.insert(k, v);
+        } else {
+            flat.insert(k, v);
+        }
+    }
+    if !flat.is_empty() {
+        let Some(own) = own else {
+            return Err(PyValueError::new_err(format!(
+                "`strategy` \"{kind}\" takes no settings of its own: got {:?}",
+                flat.keys().collect::<Vec<_>>()
+            )));
+        };
+        settings.insert(own.to_string(), serde_json::Value::Object(flat));
+    }
+    let settings: StrategySettings = serde_json::from_value(serde_json::Value::Object(settings))
+        .map_err(|e| PyValueError::new_err(format!("`strategy`: {e}")))?;
+    AnyStrategy::new(kind, &settings).map_err(lib_err)
+}
+
 /// Adds every key of `defaults` that `value` lacks, recursively into objects (the hybrid's
 /// `elm` and `residual` settings).
 fn fill_defaults(value: &mut serde_json::Value, defaults: serde_json::Value) {
@@ -162,11 +252,16 @@ fn build_custom(
         .enumerate()
         .map(|(i, c)| criterion(c, i, m, failure))
         .collect::<PyResult<Vec<_>>>()?;
-    let mut builder = Babbler::builder(params, s.learner.clone(), workspace, noise)
+    let mut builder = SkillBabbler::builder(params, s.learner.clone(), workspace, noise)
         .criteria(crits)
-        .seed(s.seed);
+        .seed(s.seed)
+        .strategy(s.strategy.clone());
     if let Some((lo, hi)) = &s.bounds {
         builder = builder.bounds(ActionBounds::new(lo.clone(), hi.clone()).map_err(lib_err)?);
+    }
+    if let Some((lo, hi)) = &s.outcome_bounds {
+        builder =
+            builder.outcome_bounds(ActionBounds::new(lo.clone(), hi.clone()).map_err(lib_err)?);
     }
     builder
         .start(Demonstration::new(
@@ -203,7 +298,8 @@ pub(crate) fn write_skill(
 /// A babbler: Algorithm 1 of the paper, one episode at a time.
 ///
 /// ``Babbler(initial_action, initial_outcome, rollouts=10, gamma=0.1, sigma_act=0.2,
-/// sigma_task=None, bounds=None, learner="elm", criteria=(), seed=1, parallel=False)``
+/// sigma_task=None, bounds=None, learner="hybrid", criteria=(), seed=1, parallel=False,
+/// strategy=None, outcome_bounds=None)``
 ///
 /// - ``initial_action``: the demonstration y_ini, shape (N,), action units (e.g. rad).
 /// - ``initial_outcome``: its outcome x_ini, shape (M,), task-space units (e.g. m).
@@ -213,6 +309,8 @@ pub(crate) fn write_skill(
 /// - ``sigma_task``: σ_tsk, spread of the targets around the seed, task-space units
 ///   (default 0.75 γ).
 /// - ``bounds``: ``(lower, upper)``, each shape (N,): every proposed action is clipped to it.
+/// - ``outcome_bounds``: ``(lower, upper)``, each shape (M,): an outcome outside it is a failed
+///   execution, never learned; goal-directed strategies draw their goals in it.
 /// - ``learner``: ``"hybrid"`` (the default: the ELM with a locally linear model of its
 ///   residual), ``"elm"`` (the paper's), ``"llm"``, ``sb.Elm(...)``, ``sb.Llm(...)`` or
 ///   ``sb.Hybrid(...)``.
@@ -220,6 +318,11 @@ pub(crate) fn write_skill(
 ///   ``sb.Direction`` or callables ``(seed (M,), targets (R, M), actions (R, N), outcomes (R, M))
 ///   -> R weights``.
 /// - ``seed``: seed of the run's random stream.
+/// - ``strategy``: how episodes explore (docs/strategies.md): ``None`` or
+///   ``"skill-babbling"`` (the paper's), ``"competence-seeds"``, ``"adaptive-noise"``,
+///   ``"competence-adaptive"``, ``"motor-babbling"``, ``"goal-babbling"``,
+///   ``"random-goal-nn"``, ``"sagg-riac"``, or a dict such as
+///   ``{"kind": "goal-babbling", "home_probability": 0.2}``.
 ///
 /// Arrays may be float32, integer or lists: they are converted to float64.
 #[pyclass(module = "skill_babbling", name = "Babbler")]
@@ -348,7 +451,8 @@ impl PyBabbler {
 impl PyBabbler {
     #[new]
     #[pyo3(signature = (initial_action, initial_outcome, rollouts=10, gamma=0.1, sigma_act=None,
-        sigma_task=None, bounds=None, learner=None, criteria=None, seed=1, parallel=false))]
+        sigma_task=None, bounds=None, learner=None, criteria=None, seed=1, parallel=false,
+        strategy=None, outcome_bounds=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         initial_action: &Bound<'_, PyAny>,
@@ -362,6 +466,8 @@ impl PyBabbler {
         criteria: Option<&Bound<'_, PyAny>>,
         seed: i64,
         parallel: bool,
+        strategy: Option<&Bound<'_, PyAny>>,
+        outcome_bounds: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let y = vector(initial_action, "initial_action", None)?;
         let x = vector(initial_outcome, "initial_outcome", None)?;
@@ -402,18 +508,10 @@ impl PyBabbler {
                 Err(_) => Sigma::Diagonal(vector(s, "sigma_act", Some(y.len()))?),
             },
         };
-        let bounds = match bounds {
-            None => None,
-            Some(b) => {
-                let (lo, hi): (Bound<'_, PyAny>, Bound<'_, PyAny>) = b.extract().map_err(|_| {
-                    PyTypeError::new_err("`bounds` must be a pair (lower (N,), upper (N,))")
-                })?;
-                Some((
-                    vector(&lo, "bounds[0] (lower)", Some(y.len()))?,
-                    vector(&hi, "bounds[1] (upper)", Some(y.len()))?,
-                ))
-            }
-        };
+        let bounds = bounds.map(|b| box_arg(b, "bounds", y.len())).transpose()?;
+        let outcome_bounds = outcome_bounds
+            .map(|b| box_arg(b, "outcome_bounds", x.len()))
+            .transpose()?;
         let crits: Vec<Bound<'_, PyAny>> = match criteria {
             None => Vec::new(),
             Some(c) => c
@@ -423,6 +521,8 @@ impl PyBabbler {
         };
         let settings = Settings {
             learner: learner_arg(learner, gamma)?,
+            strategy: strategy_arg(strategy)?,
+            outcome_bounds,
             initial_action: y,
             initial_outcome: x,
             rollouts: rollouts as usize,
@@ -670,6 +770,12 @@ impl PyBabbler {
         self.inner.model().kind().name()
     }
 
+    /// The exploration strategy's name, e.g. ``"skill-babbling"`` or ``"goal-babbling"``.
+    #[getter]
+    fn strategy(&self) -> &'static str {
+        self.inner.strategy().kind().name()
+    }
+
     /// Saves the learned skill: to ``path/skill.json`` when ``path`` is a folder or has no
     /// ``.json`` suffix, else to ``path``. A babbler of a paper experiment writes the CLI's
     /// skill file (``skill-babbling query`` reads it); others write their settings with the
@@ -714,7 +820,7 @@ impl PyBabbler {
     fn _restore(origin: &str, state: &str, criteria: Vec<Bound<'_, PyAny>>) -> PyResult<Self> {
         let origin: Origin = serde_json::from_str(origin)
             .map_err(|e| PyValueError::new_err(format!("pickled settings: {e}")))?;
-        let state: BabblerState<AnyModel, Prototypes> = serde_json::from_str(state)
+        let state: BabblerState<AnyModel, Prototypes, AnyStrategy> = serde_json::from_str(state)
             .map_err(|e| PyValueError::new_err(format!("pickled state: {e}")))?;
         let failure = Failure::default();
         let mut inner = match &origin {
@@ -791,7 +897,7 @@ fn inside_of<'py>(
 #[pyclass(module = "skill_babbling", name = "Proposal", frozen, get_all)]
 pub struct PyProposal {
     episode: u64,
-    seed_index: usize,
+    seed_index: Option<usize>,
     seed: Py<PyAny>,
     seed_action: Py<PyAny>,
     targets: Py<PyAny>,
@@ -814,10 +920,10 @@ impl PyProposal {
 #[pymethods]
 impl PyProposal {
     fn __repr__(&self) -> String {
-        format!(
-            "Proposal(episode={}, seed_index={})",
-            self.episode, self.seed_index
-        )
+        let seed = self
+            .seed_index
+            .map_or_else(|| "None".to_string(), |i| i.to_string());
+        format!("Proposal(episode={}, seed_index={seed})", self.episode)
     }
 }
 
@@ -828,7 +934,7 @@ impl PyProposal {
 #[pyclass(module = "skill_babbling", name = "EpisodeReport", frozen, get_all)]
 pub struct PyReport {
     episode: u64,
-    seed_index: usize,
+    seed_index: Option<usize>,
     seed: Py<PyAny>,
     targets: Py<PyAny>,
     actions: Py<PyAny>,

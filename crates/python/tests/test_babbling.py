@@ -224,3 +224,61 @@ def test_experiment_plant_drives_custom_babbler(numpy_run):
     assert len(seen) == 50
     np.testing.assert_allclose(exp.plant(b.predict(np.zeros((2, 2)))), arm(b.predict(np.zeros((2, 2)))),
                                rtol=0, atol=1e-15)
+
+
+STRATEGIES = ["skill-babbling", "competence-seeds", "adaptive-noise", "competence-adaptive",
+              "motor-babbling", "goal-babbling", "random-goal-nn", "sagg-riac"]
+
+
+@pytest.mark.parametrize("strategy", STRATEGIES)
+def test_every_strategy_runs_and_pickles_exactly(strategy):
+    box = (np.array([-1.0, -1.0]), np.array([1.0, 1.0]))  # the 1 m arm's reach
+    a = make_babbler(sb, strategy=strategy, outcome_bounds=box)
+    assert a.strategy == strategy
+    a.run(arm, episodes=30, progress=False)
+    a.ask()  # the strategy's pending state survives pickling
+    b = pickle.loads(pickle.dumps(a))
+    for x in (a, b):
+        x.run(arm, episodes=30, progress=False)
+    assert b.strategy == strategy and b.episode == 60
+    np.testing.assert_array_equal(a.prototypes, b.prototypes)
+    t = np.array([[0.4, 0.4]])
+    np.testing.assert_array_equal(a.predict(t), b.predict(t))
+
+
+def test_paper_strategy_by_name_equals_the_default():
+    a, b = make_babbler(sb), make_babbler(sb, strategy="skill-babbling")
+    a.run(arm, episodes=40, progress=False)
+    b.run(arm, episodes=40, progress=False)
+    np.testing.assert_array_equal(a.prototypes, b.prototypes)
+
+
+def test_strategy_settings_and_their_errors():
+    b = make_babbler(sb, strategy={"kind": "goal-babbling", "home_probability": 0.3, "step": 0.05})
+    b.run(arm, episodes=5, progress=False)
+    with pytest.raises(ValueError, match=r"goal-babbling\.home_probability.*1\.5"):
+        make_babbler(sb, strategy={"kind": "goal-babbling", "home_probability": 1.5})
+    with pytest.raises(ValueError, match="unknown field"):
+        make_babbler(sb, strategy={"kind": "sagg-riac", "max_goal": 10})
+    with pytest.raises(ValueError, match="strategy.*goal-babbling"):
+        make_babbler(sb, strategy="goal_babbling")
+    with pytest.raises(ValueError, match="kind"):
+        make_babbler(sb, strategy={"home_probability": 0.3})
+    with pytest.raises(TypeError, match="strategy"):
+        make_babbler(sb, strategy=3)
+    # SAGG-RIAC splits the outcome box: without one it says so.
+    with pytest.raises(ValueError, match="sagg-riac"):
+        make_babbler(sb, strategy="sagg-riac")
+
+
+def test_experiment_strategy_from_settings(tmp_path):
+    exp = sb.experiments.planar_arm(dof=3, strategy="sagg-riac", **{"sagg-riac": {"max_goals": 8}})
+    b = exp.babbler(seed=2)
+    assert b.strategy == "sagg-riac"
+    b.run(exp.plant, episodes=20, progress=False)
+    summary = sb.run_experiment("planar-arm", seed=2, episodes=20, out=tmp_path / "run",
+                                settings={"dof": 3, "strategy": "sagg-riac",
+                                          "sagg-riac": {"max_goals": 8}})
+    assert summary["strategy"] == "sagg-riac"
+    with pytest.raises(ValueError, match="sagg-riac.max_goals"):
+        sb.experiments.planar_arm(dof=3, strategy="sagg-riac", **{"sagg-riac": {"max_goals": 1}})

@@ -76,6 +76,12 @@ pub mod learners;
 pub mod paper;
 #[allow(unsafe_code)]
 mod simd;
+pub mod strategies;
 pub mod tasks;
 
 pub use error::{Error, Result};
+
+/// The babbler with any of the library's learners and strategies and the paper's workspace
+/// model: one concrete type, without type parameters, for bindings and the harness.
+pub type Babbler =
+    core::SkillBabbler<learners::AnyModel, core::Prototypes, strategies::AnyStrategy>;

@@ -1,9 +1,11 @@
 //! The babbling loop end to end: determinism, robustness to bad plants, rejected settings and
 //! the accuracy of a 10-joint planar-arm run.
 
+mod common;
+use common::record;
 use skill_babbling::core::{
-    ActionBounds, BabblingParams, Check, EpisodeReport, Frequency, GaussianNoise, Observers, Plant,
-    Prototypes, Rollout, SkillBabbler, StopRule, WorkspaceModel,
+    ActionBounds, BabblingParams, Check, Frequency, GaussianNoise, Observers, Plant, Prototypes,
+    Rollout, SkillBabbler, StopRule, WorkspaceModel,
 };
 use skill_babbling::evaluation::Evaluator;
 use skill_babbling::learners::{AnyLearner, Elm, ElmParams, HybridParams, LearnerKind, LlmParams};
@@ -56,24 +58,6 @@ fn babbler_with<L: skill_babbling::core::Learner>(
     .seed(seed)
     .start_on(&arm, arm.home_posture())
     .unwrap()
-}
-
-/// Everything of a report but its timing.
-fn record(r: &EpisodeReport) -> String {
-    format!(
-        "{} {} {:?} {:?} {:?} {:?} {:?} {:?} {} {} {}",
-        r.episode,
-        r.seed_index,
-        r.seed,
-        r.targets,
-        r.actions,
-        r.rollouts,
-        r.weights,
-        r.added,
-        r.prototypes,
-        r.invalid,
-        r.learned
-    )
 }
 
 fn records(threads: usize, parallel: bool, seed: u64, kind: LearnerKind) -> Vec<String> {
@@ -422,7 +406,7 @@ fn checkpoint_between_ask_and_tell_resumes_exactly() {
 #[test]
 fn binding_types_are_send_and_sync() {
     fn send_sync<T: Send + Sync>() {}
-    send_sync::<skill_babbling::learners::Babbler>();
+    send_sync::<skill_babbling::Babbler>();
     send_sync::<skill_babbling::learners::AnyModel>();
     #[cfg(feature = "experiments")]
     send_sync::<skill_babbling::experiments::Experiment>();

@@ -71,6 +71,41 @@ fn contains_non_finite(v: &serde_json::Value) -> bool {
     }
 }
 
+/// Each strategy with settings of its own: its name, its section and the section's defaults.
+fn strategy_sections() -> Vec<(&'static str, &'static str, toml::Table)> {
+    use skill_babbling::strategies::{
+        AdaptiveNoise, CompetenceSeeds, GoalBabblingParams, RandomGoalsParams, SaggRiacParams,
+    };
+    vec![
+        (
+            "competence-seeds",
+            "competence-seeds",
+            toml::Table::try_from(CompetenceSeeds::default()).unwrap(),
+        ),
+        (
+            "adaptive-noise",
+            "adaptive-noise",
+            toml::Table::try_from(AdaptiveNoise::default()).unwrap(),
+        ),
+        ("goal-babbling", "goal-babbling", {
+            // δ defaults to σ_tsk (absent): give it a value so that it is generated too.
+            let mut t = toml::Table::try_from(GoalBabblingParams::default()).unwrap();
+            t.insert("step".into(), toml::Value::Float(0.05));
+            t
+        }),
+        (
+            "random-goal-nn",
+            "random-goal-nn",
+            toml::Table::try_from(RandomGoalsParams::default()).unwrap(),
+        ),
+        (
+            "sagg-riac",
+            "sagg-riac",
+            toml::Table::try_from(SaggRiacParams::default()).unwrap(),
+        ),
+    ]
+}
+
 #[test]
 fn generated_bad_settings_are_rejected_by_name_or_run_finite() {
     let limit: usize = std::env::var("FAULT_CASES")
@@ -101,6 +136,31 @@ fn generated_bad_settings_are_rejected_by_name_or_run_finite() {
             cases.push((kind, what.to_string(), what, text));
         }
     }
+    // Every strategy's own settings, on the planar arm (its sections are absent from the
+    // presets: they hold the defaults).
+    for (strategy, section, defaults) in strategy_sections() {
+        let mut keys = Vec::new();
+        numeric_keys(&defaults, &format!("{section}."), &mut keys);
+        for key in keys {
+            for (what, value) in VALUES {
+                let text = format!("strategy = \"{strategy}\"\n{}", setting(&key, value));
+                cases.push(("planar-arm", key.clone(), what, text));
+            }
+        }
+        let text = format!("strategy = \"{strategy}\"\n[{section}]\nnot_a_setting = 1\n");
+        cases.push((
+            "planar-arm",
+            "unknown strategy key".into(),
+            "unknown table key",
+            text,
+        ));
+    }
+    cases.push((
+        "planar-arm",
+        "strategy".into(),
+        "unknown strategy",
+        "strategy = \"goal_babbling\"\n".into(),
+    ));
     let mut table: BTreeMap<&str, [usize; 3]> = BTreeMap::new();
     let out_root = std::env::temp_dir().join(format!("sb-faults-{}", std::process::id()));
     let mut ran = 0;

@@ -23,7 +23,7 @@ CriterionLike = Union["Softmax", "InRegion", "Feasible", "Direction", CriterionF
 class Proposal:
     """One episode's proposal."""
     episode: int
-    seed_index: int
+    seed_index: int | None  # None: the strategy explores from no prototype
     seed: F64  # (M,)
     seed_action: F64  # (N,)
     targets: F64  # (R, M)
@@ -32,7 +32,7 @@ class Proposal:
 class EpisodeReport:
     """What one episode did."""
     episode: int
-    seed_index: int
+    seed_index: int | None  # None: the strategy explores from no prototype
     seed: F64  # (M,)
     targets: F64  # (R, M)
     actions: F64  # (R, N)
@@ -80,6 +80,8 @@ class Babbler:
         criteria: Sequence[CriterionLike] = (),
         seed: int = 1,
         parallel: bool = False,
+        strategy: Union[str, Dict[str, Any], None] = None,
+        outcome_bounds: Optional[Tuple[ArrayLike, ArrayLike]] = None,
     ) -> None: ...
     def ask(self) -> Proposal: ...
     def withdraw(self) -> bool: ...
@@ -119,6 +121,8 @@ class Babbler:
     def experiment(self) -> Optional[str]: ...
     @property
     def learner(self) -> str: ...
+    @property
+    def strategy(self) -> str: ...
     def save(self, path: Union[str, PathLike[str]]) -> PathLike[str]: ...
     def state_json(self) -> str: ...
     @staticmethod

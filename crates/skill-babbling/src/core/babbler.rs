@@ -5,7 +5,7 @@
 //! ask → plant → tell.
 
 use super::BabbleRng;
-use super::criteria::{Criterion, Efficiency, EpisodeView};
+use super::criteria::{Criterion, EpisodeView};
 use super::episode::{EpisodeReport, Proposal, StopReason, StopRule};
 use super::exploration::ExplorationNoise;
 use super::model::{Demonstration, InverseModel, Learner, Samples};
@@ -13,10 +13,10 @@ use super::observer::{Control, Observers};
 use super::params::{Check, IntoValid, Valid};
 use super::plant::{ActionBounds, Plant, Rollout};
 use super::rows::Rows;
+use super::strategy::{AroundSeed, Explore, Setup, Strategy, Told};
 use super::workspace::{InverseAge, SeedSelection, WorkspaceModel};
 use crate::error::{Error, Result, check};
 use rand::SeedableRng;
-use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
@@ -69,7 +69,7 @@ impl Check for BabblingParams {
 /// The babbler's state, enough to resume a run exactly (the components and settings are
 /// rebuilt by the caller), including an episode that was asked but not yet told.
 #[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct BabblerState<G, W> {
+pub struct BabblerState<G, W, S = AroundSeed> {
     /// Episodes run.
     pub episode: u64,
     /// Episodes since the workspace model last grew.
@@ -89,17 +89,23 @@ pub struct BabblerState<G, W> {
     /// The random stream before that ask (to withdraw the proposal).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pending_rng: Option<BabbleRng>,
+    /// The exploration strategy, where it stands (absent in states saved before strategies
+    /// could be chosen: the paper's, which keeps no state).
+    #[serde(default)]
+    pub strategy: S,
 }
 
-/// Runs skill babbling (Algorithm 1): the inverse model `G` and the workspace model `W`.
+/// Runs skill babbling (Algorithm 1): the inverse model `G`, the workspace model `W` and the
+/// exploration strategy `S` (the paper's by default; [`SkillBabblerBuilder::strategy`]).
 ///
 /// Created by [`SkillBabbler::builder`]. Everything random draws from one generator seeded by
 /// the builder's seed, in a fixed order, so a seed gives the same run on any number of
 /// threads, whether driven by [`SkillBabbler::run`] or by hand through ask and tell. The
 /// babbler does not hold the plant: [`SkillBabbler::run`] and [`SkillBabbler::step`] take it.
-pub struct SkillBabbler<G, W> {
+pub struct SkillBabbler<G, W, S = AroundSeed> {
     model: G,
     workspace: W,
+    strategy: S,
     selection: Box<dyn SeedSelection>,
     noise: Box<dyn ExplorationNoise>,
     criteria: Vec<Box<dyn Criterion>>,
@@ -119,9 +125,10 @@ pub struct SkillBabbler<G, W> {
 }
 
 /// Assembles a [`SkillBabbler`] from its components; see [`SkillBabbler::builder`].
-pub struct SkillBabblerBuilder<L, W> {
+pub struct SkillBabblerBuilder<L, W, S = AroundSeed> {
     learner: L,
     workspace: W,
+    strategy: S,
     selection: Box<dyn SeedSelection>,
     noise: Box<dyn ExplorationNoise>,
     criteria: Vec<Box<dyn Criterion>>,
@@ -131,7 +138,7 @@ pub struct SkillBabblerBuilder<L, W> {
     seed: u64,
 }
 
-impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
+impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W, AroundSeed> {
     /// Starts assembling a babbler with its loop settings (checked here or not yet: then
     /// when it starts, the error naming the setting), a learner that creates the inverse
     /// model, the (empty) workspace model and the exploration noise in action space. Finish
@@ -146,6 +153,7 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
         SkillBabblerBuilder {
             learner,
             workspace,
+            strategy: AroundSeed,
             selection: Box::new(InverseAge),
             noise: Box::new(noise),
             criteria: Vec::new(),
@@ -157,7 +165,23 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
     }
 }
 
-impl<L: Learner, W: WorkspaceModel> SkillBabblerBuilder<L, W> {
+impl<L: Learner, W: WorkspaceModel, S: Strategy> SkillBabblerBuilder<L, W, S> {
+    /// Replaces the exploration strategy (default: the paper's, [`AroundSeed`]).
+    pub fn strategy<S2: Strategy>(self, strategy: S2) -> SkillBabblerBuilder<L, W, S2> {
+        SkillBabblerBuilder {
+            learner: self.learner,
+            workspace: self.workspace,
+            strategy,
+            selection: self.selection,
+            noise: self.noise,
+            criteria: self.criteria,
+            params: self.params,
+            bounds: self.bounds,
+            outcome_bounds: self.outcome_bounds,
+            seed: self.seed,
+        }
+    }
+
     /// Adds a weighting criterion, multiplied with the efficiency criterion (5).
     pub fn criterion(mut self, criterion: impl Criterion + 'static) -> Self {
         self.criteria.push(Box::new(criterion));
@@ -203,7 +227,7 @@ impl<L: Learner, W: WorkspaceModel> SkillBabblerBuilder<L, W> {
         mut self,
         plant: &P,
         mut y_ini: Vec<f64>,
-    ) -> Result<SkillBabbler<L::Model, W>> {
+    ) -> Result<SkillBabbler<L::Model, W, S>> {
         let (n, m) = (plant.action_dim(), plant.outcome_dim());
         check::at_least("action dimension", n, 1)?;
         check::at_least("outcome dimension", m, 1)?;
@@ -239,7 +263,7 @@ impl<L: Learner, W: WorkspaceModel> SkillBabblerBuilder<L, W> {
     /// Starts the babbler on the demonstration (its action `y_ini`, length N, and observed
     /// outcome `x_ini`, length M): checks the settings, then initialises both models on it
     /// (Algorithm 1, lines 1-2).
-    pub fn start(self, demo: Demonstration) -> Result<SkillBabbler<L::Model, W>> {
+    pub fn start(self, demo: Demonstration) -> Result<SkillBabbler<L::Model, W, S>> {
         let params = self.params?;
         let Demonstration {
             action: mut y_ini,
@@ -278,6 +302,13 @@ impl<L: Learner, W: WorkspaceModel> SkillBabblerBuilder<L, W> {
                 "the workspace model must start empty; the babbler adds x_ini".into(),
             ));
         }
+        let mut strategy = self.strategy;
+        strategy.start(&Setup {
+            initial_outcome: &x_ini,
+            initial_action: &y_ini,
+            bounds: self.bounds.as_ref(),
+            outcome_bounds: self.outcome_bounds.as_ref(),
+        })?;
         let mut rng = BabbleRng::seed_from_u64(self.seed);
         let demo = Demonstration::new(y_ini, x_ini);
         let model = self.learner.init(&demo, &mut rng)?;
@@ -292,14 +323,13 @@ impl<L: Learner, W: WorkspaceModel> SkillBabblerBuilder<L, W> {
                 model.output_dim()
             )));
         }
-        let mut criteria: Vec<Box<dyn Criterion>> = vec![Box::new(Efficiency)];
-        criteria.extend(self.criteria);
         Ok(SkillBabbler {
             model,
             workspace,
+            strategy,
             selection: self.selection,
             noise: self.noise,
-            criteria,
+            criteria: self.criteria,
             params,
             bounds: self.bounds,
             outcome_bounds: self.outcome_bounds,
@@ -316,7 +346,7 @@ impl<L: Learner, W: WorkspaceModel> SkillBabblerBuilder<L, W> {
     }
 }
 
-impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
+impl<G: InverseModel, W: WorkspaceModel, S: Strategy> SkillBabbler<G, W, S> {
     /// Dimension N of actions.
     pub fn action_dim(&self) -> usize {
         self.y_ini.len()
@@ -367,46 +397,40 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
         self.pending.as_ref().expect("set above")
     }
 
-    /// Draws a new proposal (lines 4-7), remembering the random stream before it.
+    /// Draws a new proposal (lines 4-7) from the strategy, remembering the random stream
+    /// before it.
     fn draw(&mut self) -> Proposal {
         let start = Instant::now();
         self.pending_rng = Some(self.rng.clone());
-        let (m, n, r) = (self.outcome_dim(), self.action_dim(), self.params.rollouts);
-        let seed_index = self.selection.select(&self.workspace, &mut self.rng);
-        self.workspace.visit(seed_index);
-        let seed = self.workspace.prototype(seed_index).to_vec();
-
-        let mut targets = Rows::zeros(r, m);
-        for i in 0..r {
-            for (t, &c) in targets.row_mut(i).iter_mut().zip(&seed) {
-                let z: f64 = StandardNormal.sample(&mut self.rng);
-                *t = c + self.params.sigma_task * z;
-            }
+        let explore = Explore {
+            model: &self.model,
+            workspace: &self.workspace,
+            selection: &*self.selection,
+            noise: &*self.noise,
+            rollouts: self.params.rollouts,
+            sigma_task: self.params.sigma_task,
+            bounds: self.bounds.as_ref(),
+            outcome_bounds: self.outcome_bounds.as_ref(),
+            initial_outcome: &self.x_ini,
+            initial_action: &self.y_ini,
+            episode: self.episode + 1,
+        };
+        let draft = self.strategy.propose(&explore, &mut self.rng);
+        if let Some(i) = draft.seed_index {
+            self.workspace.visit(i);
         }
-        // The seed's and the R targets' predictions in one batch (they draw nothing, and a
-        // row's prediction does not depend on its batch), then the noise in row order. A
-        // lone prediction waits on its sums' latency: batched, the seed's cost little.
-        let mut xs = Vec::with_capacity((r + 1) * m);
-        xs.extend_from_slice(&seed);
-        xs.extend_from_slice(targets.as_slice());
-        let mut ys = vec![0.0; (r + 1) * n];
-        self.model.predict_rows_into(&xs, &mut ys);
-        let seed_action = ys[..n].to_vec();
-        let mut actions = Rows::zeros(r, n);
-        actions.as_mut_slice().copy_from_slice(&ys[n..]);
-        for i in 0..r {
-            let y = actions.row_mut(i);
-            self.noise.perturb(y, &mut self.rng);
-            if let Some(b) = &self.bounds {
-                b.clip(y);
+        let mut actions = draft.actions;
+        if let Some(b) = &self.bounds {
+            for i in 0..actions.rows() {
+                b.clip(actions.row_mut(i));
             }
         }
         Proposal {
             episode: self.episode + 1,
-            seed_index,
-            seed,
-            seed_action,
-            targets,
+            seed_index: draft.seed_index,
+            seed: draft.seed,
+            seed_action: draft.seed_action,
+            targets: draft.targets,
             actions,
             elapsed: start.elapsed(),
         }
@@ -419,7 +443,10 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
         let Some(p) = self.pending.take() else {
             return false;
         };
-        self.workspace.unvisit(p.seed_index);
+        if let Some(i) = p.seed_index {
+            self.workspace.unvisit(i);
+        }
+        self.strategy.withdraw();
         if let Some(rng) = self.pending_rng.take() {
             self.rng = rng;
         }
@@ -497,14 +524,7 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
             })
             .collect();
         // Weighing changes nothing, so a criterion's error leaves the proposal pending.
-        let weights = self.weigh(&EpisodeView {
-            seed_outcome: &p.seed,
-            seed_action: &p.seed_action,
-            targets: &p.targets,
-            actions: &p.actions,
-            rollouts: &rollouts,
-            valid: &valid,
-        })?;
+        let weights = self.weigh(&p.view(&rollouts, &valid))?;
         let p = self.pending.take().expect("checked above");
         self.pending_rng = None;
 
@@ -524,6 +544,13 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
         let added: Vec<usize> = (0..r)
             .filter(|&i| weights[i] > 0.0 && self.workspace.integrate(&rollouts[i].outcome))
             .collect();
+        self.strategy.observe(&Told {
+            view: &p.view(&rollouts, &valid),
+            weights: &weights,
+            workspace: &self.workspace,
+            seed_index: p.seed_index,
+            added: &added,
+        });
 
         self.episode += 1;
         self.since_growth = if added.is_empty() {
@@ -586,7 +613,8 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
         Ok(report)
     }
 
-    /// The combined weights (5): the product of all criteria, 0 for invalid rollouts.
+    /// The combined weights (5): the strategy's weight (the paper's: efficiency) times all
+    /// criteria, 0 for invalid rollouts.
     fn weigh(&self, view: &EpisodeView<'_>) -> Result<Vec<f64>> {
         let r = view.len();
         let mut weights: Vec<f64> = view
@@ -595,16 +623,21 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
             .map(|&v| if v { 1.0 } else { 0.0 })
             .collect();
         let mut scratch = vec![0.0; r];
-        for criterion in &self.criteria {
-            criterion.weigh(view, &mut scratch)?;
-            for (w, s) in weights.iter_mut().zip(&scratch) {
-                // NaN fails `s > 0`: a broken criterion silences a rollout instead of poisoning it.
+        // NaN fails `s > 0`: a broken criterion silences a rollout instead of poisoning it.
+        let mut apply = |scratch: &[f64]| {
+            for (w, s) in weights.iter_mut().zip(scratch) {
                 *w = if *s > 0.0 && s.is_finite() {
                     *w * s
                 } else {
                     0.0
                 };
             }
+        };
+        self.strategy.weigh(view, &mut scratch)?;
+        apply(&scratch);
+        for criterion in &self.criteria {
+            criterion.weigh(view, &mut scratch)?;
+            apply(&scratch);
         }
         Ok(weights)
     }
@@ -699,9 +732,17 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
         self.bounds.as_ref()
     }
 
-    /// Names of the weighting criteria in use, the efficiency criterion first.
+    /// Names of the weighting criteria in use, the strategy's own weight (the paper's:
+    /// efficiency) first.
     pub fn criteria(&self) -> Vec<&str> {
-        self.criteria.iter().map(|c| c.name()).collect()
+        std::iter::once(self.strategy.weighting())
+            .chain(self.criteria.iter().map(|c| c.name()))
+            .collect()
+    }
+
+    /// The exploration strategy, where it stands.
+    pub fn strategy(&self) -> &S {
+        &self.strategy
     }
 
     /// Episodes run so far.
@@ -730,10 +771,11 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
     }
 
     /// Everything needed to resume this run later.
-    pub fn state(&self) -> BabblerState<G, W>
+    pub fn state(&self) -> BabblerState<G, W, S>
     where
         G: Clone,
         W: Clone,
+        S: Clone,
     {
         BabblerState {
             episode: self.episode,
@@ -744,11 +786,12 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
             workspace: self.workspace.clone(),
             pending: self.pending.clone(),
             pending_rng: self.pending_rng.clone(),
+            strategy: self.strategy.clone(),
         }
     }
 
     /// Continues from a saved state, which must fit this babbler's dimensions.
-    pub fn restore(&mut self, state: BabblerState<G, W>) -> Result<()> {
+    pub fn restore(&mut self, state: BabblerState<G, W, S>) -> Result<()> {
         state.model.check()?;
         state.workspace.check()?;
         let (m, n) = (self.outcome_dim(), self.action_dim());
@@ -776,7 +819,7 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
                 || p.seed.len() != m
                 || p.seed_action.len() != n
                 || p.episode != state.episode + 1
-                || p.seed_index >= state.workspace.len()
+                || p.seed_index.is_some_and(|i| i >= state.workspace.len())
             {
                 return Err(Error::IncompatibleState(
                     "saved pending proposal does not fit the run".into(),
@@ -791,6 +834,7 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W> {
         self.workspace = state.workspace;
         self.pending = state.pending;
         self.pending_rng = state.pending_rng;
+        self.strategy = state.strategy;
         Ok(())
     }
 

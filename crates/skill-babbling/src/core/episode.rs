@@ -1,5 +1,6 @@
 //! What one episode proposes and what it reports, and when a run stops.
 
+use super::criteria::EpisodeView;
 use super::plant::Rollout;
 use super::rows::Rows;
 use serde::{Deserialize, Serialize};
@@ -12,11 +13,12 @@ use std::time::Duration;
 pub struct Proposal {
     /// The number this episode will have (1 for the first).
     pub episode: u64,
-    /// Index of the seed prototype.
-    pub seed_index: usize,
-    /// The seed prototype `x_seed` (length M).
+    /// Index of the seed prototype, if the strategy explores from one.
+    pub seed_index: Option<usize>,
+    /// The seed prototype `x_seed`, or the strategy's own reference point (length M).
     pub seed: Vec<f64>,
-    /// `y_seed = g(x_seed)` with the model before this episode (length N).
+    /// `y_seed = g(x_seed)` with the model before this episode, or the action at the
+    /// strategy's reference point (length N).
     pub seed_action: Vec<f64>,
     /// The drawn targets `x*_i`, R × M.
     pub targets: Rows,
@@ -25,6 +27,21 @@ pub struct Proposal {
     /// Time `ask` took; not saved, so a resumed proposal counts from zero.
     #[serde(skip)]
     pub elapsed: Duration,
+}
+
+impl Proposal {
+    /// The episode as criteria and strategies see it once `rollouts` (one per action) came
+    /// back, `valid` marking those that may be learned.
+    pub fn view<'a>(&'a self, rollouts: &'a [Rollout], valid: &'a [bool]) -> EpisodeView<'a> {
+        EpisodeView {
+            seed_outcome: &self.seed,
+            seed_action: &self.seed_action,
+            targets: &self.targets,
+            actions: &self.actions,
+            rollouts,
+            valid,
+        }
+    }
 }
 
 impl PartialEq for Proposal {
@@ -43,9 +60,9 @@ impl PartialEq for Proposal {
 pub struct EpisodeReport {
     /// Number of episodes run so far, this one included (1 for the first).
     pub episode: u64,
-    /// Index of the seed prototype.
-    pub seed_index: usize,
-    /// The seed prototype `x_seed` (length M).
+    /// Index of the seed prototype, if the strategy explores from one.
+    pub seed_index: Option<usize>,
+    /// The seed prototype `x_seed`, or the strategy's own reference point (length M).
     pub seed: Vec<f64>,
     /// The drawn targets `x*_i`, R × M.
     pub targets: Rows,

@@ -17,6 +17,7 @@ mod observer;
 mod params;
 mod plant;
 mod rows;
+mod strategy;
 pub(crate) mod workspace;
 
 pub use babbler::{
@@ -34,6 +35,7 @@ pub use observer::{Control, Frequency, Observer, Observers};
 pub use params::{Check, IntoValid, Valid};
 pub use plant::{ActionBounds, Plant, Rollout, Trajectory, batch_rows, rollout_each};
 pub use rows::Rows;
+pub use strategy::{AroundSeed, Draft, Explore, Setup, Strategy, Told};
 pub use workspace::{InverseAge, Prototypes, SeedSelection, WorkspaceModel};
 
 /// The run's random generator: ChaCha8 gives the same stream on every platform.

@@ -9,8 +9,8 @@ use super::coverage::reach_coverage;
 use super::metrics::{error_stats, outcome_error};
 use crate::core::{
     Control, EpisodeReport, Evaluation, EvaluationLog, Frequency, InverseModel, MetricKey,
-    Observer, Plant, Rollout, Rows, SetEvaluation, SkillBabbler, StopReason, WorkspaceModel,
-    predict_clipped,
+    Observer, Plant, Rollout, Rows, SetEvaluation, SkillBabbler, StopReason, Strategy,
+    WorkspaceModel, predict_clipped,
 };
 use crate::error::{Result, check};
 use serde::{Deserialize, Serialize};
@@ -252,8 +252,10 @@ impl Evaluator {
 /// Register with [`Evaluator::frequency`]: the start hook evaluates the untrained model (or,
 /// on a resume, the current one if it is due and not yet evaluated), the episode hook the
 /// model after the episode.
-impl<G: InverseModel, W: WorkspaceModel> Observer<SkillBabbler<G, W>> for Evaluator {
-    fn start(&mut self, babbler: &SkillBabbler<G, W>) -> Result<()> {
+impl<G: InverseModel, W: WorkspaceModel, S: Strategy> Observer<SkillBabbler<G, W, S>>
+    for Evaluator
+{
+    fn start(&mut self, babbler: &SkillBabbler<G, W, S>) -> Result<()> {
         let e = babbler.episode();
         if self.history.latest().is_none_or(|h| h.episode < e) && (e == 0 || self.is_due(e)) {
             let ev = self.evaluate(babbler.model(), Some(babbler.workspace()), e)?;
@@ -262,7 +264,11 @@ impl<G: InverseModel, W: WorkspaceModel> Observer<SkillBabbler<G, W>> for Evalua
         Ok(())
     }
 
-    fn episode(&mut self, babbler: &SkillBabbler<G, W>, report: &EpisodeReport) -> Result<Control> {
+    fn episode(
+        &mut self,
+        babbler: &SkillBabbler<G, W, S>,
+        report: &EpisodeReport,
+    ) -> Result<Control> {
         let ev = self.evaluate(babbler.model(), Some(babbler.workspace()), report.episode)?;
         self.history.push(ev);
         Ok(Control::Continue)
@@ -272,7 +278,7 @@ impl<G: InverseModel, W: WorkspaceModel> Observer<SkillBabbler<G, W>> for Evalua
     /// final model too, so that the final evaluation is of the final model. A run stopped by
     /// an observer (Ctrl-C) does not: its resume must equal a run never stopped, whose
     /// evaluations fall on the due episodes only.
-    fn finish(&mut self, babbler: &SkillBabbler<G, W>, reason: StopReason) -> Result<()> {
+    fn finish(&mut self, babbler: &SkillBabbler<G, W, S>, reason: StopReason) -> Result<()> {
         let e = babbler.episode();
         let stale = self.history.latest().is_none_or(|h| h.episode < e);
         if stale && matches!(reason, StopReason::Budget | StopReason::Converged) {

@@ -6,6 +6,10 @@
 use crate::core::{Check, Valid};
 use crate::error::{Error, Result};
 use crate::learners::{AnyLearner, ElmParams, HybridParams, InputScaling, LearnerKind, LlmParams};
+use crate::strategies::{
+    AdaptiveNoise, AnyStrategy, CompetenceSeeds, GoalBabblingParams, RandomGoalsParams,
+    SaggRiacParams, StrategyKind, StrategySettings,
+};
 use crate::tasks::{DynTask, RunView, registry};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -79,10 +83,38 @@ pub struct Config {
     /// the paper's 2/V when resolving.
     #[serde(skip)]
     pub elm_range_default: bool,
+    /// The exploration strategy (default: the paper's skill babbling; `docs/strategies.md`).
+    #[serde(default)]
+    pub strategy: StrategyKind,
+    /// Competence-based seeds (`[competence-seeds]`; `competence-seeds` and
+    /// `competence-adaptive`). The strategies' sections are written only where they differ
+    /// from the defaults.
+    #[serde(
+        default,
+        rename = "competence-seeds",
+        skip_serializing_if = "is_default"
+    )]
+    pub competence_seeds: CompetenceSeeds,
+    /// Adaptive exploration noise (`[adaptive-noise]`).
+    #[serde(default, rename = "adaptive-noise", skip_serializing_if = "is_default")]
+    pub adaptive_noise: AdaptiveNoise,
+    /// Online goal babbling (`[goal-babbling]`).
+    #[serde(default, rename = "goal-babbling", skip_serializing_if = "is_default")]
+    pub goal_babbling: GoalBabblingParams,
+    /// Random goals with nearest neighbours (`[random-goal-nn]`).
+    #[serde(default, rename = "random-goal-nn", skip_serializing_if = "is_default")]
+    pub random_goal_nn: RandomGoalsParams,
+    /// SAGG-RIAC (`[sagg-riac]`).
+    #[serde(default, rename = "sagg-riac", skip_serializing_if = "is_default")]
+    pub sagg_riac: SaggRiacParams,
     /// The task's own settings, as written in the file (its keys at the top level); checked
     /// by the task.
     #[serde(flatten)]
     pub task: toml::Table,
+}
+
+fn is_default<T: Default + PartialEq>(value: &T) -> bool {
+    *value == T::default()
 }
 
 fn default_idle_limit() -> u64 {
@@ -126,6 +158,12 @@ impl Config {
             // as its LLM. The paper's learners are `learner = "elm"` and `"llm"`; `reproduce`
             // uses them.
             learner: LearnerKind::Hybrid,
+            strategy: StrategyKind::SkillBabbling,
+            competence_seeds: CompetenceSeeds::default(),
+            adaptive_noise: AdaptiveNoise::default(),
+            goal_babbling: GoalBabblingParams::default(),
+            random_goal_nn: RandomGoalsParams::default(),
+            sagg_riac: SaggRiacParams::default(),
             // Sect. 4.1 and Appendix: H = 250, ε = 0.001, λ = 1 − 1e−6, input weights in
             // [−2, 2], biases in [−1, 1].
             elm: ElmParams::default(),
@@ -255,6 +293,22 @@ impl Config {
         AnyLearner::new(self.learner, &self.elm, &self.llm, &self.hybrid)
     }
 
+    /// The exploration strategy these settings select, checked.
+    pub fn strategy(&self) -> Result<AnyStrategy> {
+        AnyStrategy::new(self.strategy, &self.strategy_settings())
+    }
+
+    /// Every strategy's settings, as [`AnyStrategy::new`] takes them.
+    pub fn strategy_settings(&self) -> StrategySettings {
+        StrategySettings {
+            competence_seeds: self.competence_seeds.clone(),
+            adaptive_noise: self.adaptive_noise.clone(),
+            goal_babbling: self.goal_babbling.clone(),
+            random_goal_nn: self.random_goal_nn.clone(),
+            sagg_riac: self.sagg_riac.clone(),
+        }
+    }
+
     /// The resolved settings as TOML.
     pub fn to_toml(&self) -> Result<String> {
         toml::to_string(self).map_err(|e| invalid(e.to_string()))
@@ -301,6 +355,7 @@ impl Check for Config {
         self.elm.check_ref()?;
         self.llm.check_ref()?;
         self.hybrid.check_ref()?;
+        self.strategy_settings().check_ref()?;
         Ok(())
     }
 }
@@ -322,7 +377,15 @@ impl Config {
             LearnerKind::Llm => "-llm",
             LearnerKind::Hybrid => "-hybrid",
         };
-        format!("{}{variant}{learner}-seed{}", self.experiment, self.seed)
+        // The paper's strategy is unmarked, as the paper's ELM is.
+        let strategy = match self.strategy {
+            StrategyKind::SkillBabbling => String::new(),
+            other => format!("-{other}"),
+        };
+        format!(
+            "{}{variant}{learner}{strategy}-seed{}",
+            self.experiment, self.seed
+        )
     }
 
     /// The task's setting `key` (`dof`, or `via.shape` inside `[via]`), if set.

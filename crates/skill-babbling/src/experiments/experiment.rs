@@ -3,15 +3,17 @@
 //! settings, assembled from one resolved, checked [`Config`].
 
 use super::config::Config;
+use crate::Babbler;
 use crate::core::{
     BabblingParams, Check, Criterion, Direction, GaussianNoise, InverseModel, Plant, Prototypes,
-    Valid,
+    SkillBabbler, Valid,
 };
 use crate::core::{Monitor, Unwatched};
 use crate::error::{Error, Result};
 use crate::evaluation::coverage::WorkspaceCoverage;
 use crate::evaluation::{Evaluation, Evaluator, RolloutMetric, TestSet};
-use crate::learners::{AnyLearner, Babbler};
+use crate::learners::AnyLearner;
+use crate::strategies::AnyStrategy;
 use crate::tasks::TaskSetup;
 use std::sync::Arc;
 
@@ -28,6 +30,7 @@ pub struct Experiment {
     rollout_metrics: Vec<RolloutMetric>,
     noise: GaussianNoise,
     learner: AnyLearner,
+    strategy: AnyStrategy,
     params: Valid<BabblingParams>,
     baseline: Option<Arc<dyn InverseModel>>,
 }
@@ -75,6 +78,7 @@ impl Experiment {
             })?)?,
         };
         let learner = c.learner()?;
+        let strategy = c.strategy()?;
         let params = BabblingParams::new(c.rollouts, c.sigma_task())
             .parallel(c.parallel)
             .check()?;
@@ -87,6 +91,7 @@ impl Experiment {
             rollout_metrics,
             noise,
             learner,
+            strategy,
             params,
             baseline,
             config,
@@ -129,6 +134,11 @@ impl Experiment {
         &self.learner
     }
 
+    /// The exploration strategy, as it starts.
+    pub fn strategy(&self) -> &AnyStrategy {
+        &self.strategy
+    }
+
     /// The fixed model evaluated once beside the learned one (bin picking: the IK baseline).
     pub fn baseline(&self) -> Option<&Arc<dyn InverseModel>> {
         self.baseline.as_ref()
@@ -148,7 +158,7 @@ impl Experiment {
     /// A new babbler for this experiment with another seed.
     pub fn babbler_with_seed(&self, seed: u64) -> Result<Babbler> {
         let c = &*self.config;
-        Babbler::builder(
+        SkillBabbler::builder(
             self.params.clone(),
             self.learner.clone(),
             Prototypes::new(self.plant.outcome_dim(), c.gamma)?,
@@ -160,6 +170,7 @@ impl Experiment {
                 .map(|c| Box::new(c.clone()) as Box<dyn Criterion>),
         )
         .seed(seed)
+        .strategy(self.strategy.clone())
         .start_on(&*self.plant, self.initial_action.clone())
     }
 

@@ -5,6 +5,7 @@ use super::config::Config;
 use super::experiment::Experiment;
 use super::files::{claim, create_dir, read_json, write_atomic, write_json};
 use super::skill::Skill;
+use crate::Babbler;
 use crate::core::Plant;
 use crate::core::{
     BabblerState, Control, EpisodeReport, Frequency, Monitor, Observer, Observers, Prototypes,
@@ -14,7 +15,8 @@ use crate::error::{Error, Result};
 use crate::evaluation::Evaluator;
 use crate::evaluation::metrics::{ErrorStats, error_stats};
 use crate::evaluation::{Evaluation, EvaluationLog};
-use crate::learners::{AnyModel, Babbler};
+use crate::learners::AnyModel;
+use crate::strategies::AnyStrategy;
 use serde::{Deserialize, Serialize};
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -51,7 +53,7 @@ pub struct Checkpoint<S = Config> {
     /// The resolved settings of the run: a resume may change only the episode budget.
     pub settings: S,
     /// The babbler's state (including an episode asked but not told).
-    pub state: BabblerState<AnyModel, Prototypes>,
+    pub state: BabblerState<AnyModel, Prototypes, AnyStrategy>,
 }
 
 /// `summary.json`.
@@ -69,6 +71,10 @@ pub struct Summary {
     pub prototypes: usize,
     /// Learner and RLS rule that ran.
     pub learner: String,
+    /// The exploration strategy that ran (absent in summaries written before strategies
+    /// could be chosen: the paper's).
+    #[serde(default = "paper_strategy")]
+    pub strategy: String,
     /// The last evaluation (reaching errors in metres per test set).
     pub final_evaluation: Option<Evaluation>,
     /// The same evaluation of the task's fixed baseline, where it has one (bin picking: the
@@ -87,6 +93,10 @@ pub struct Summary {
     /// the plant's outcome bounds.
     #[serde(default)]
     pub invalid_share: f64,
+}
+
+fn paper_strategy() -> String {
+    "skill-babbling".into()
 }
 
 /// A file of `snapshots/`: the models after one episode and that episode's exploration.
@@ -354,6 +364,7 @@ pub fn run_with<S: RunSettings>(
         stop_reason: reason,
         prototypes: babbler.workspace().len(),
         learner,
+        strategy: crate::core::Strategy::name(babbler.strategy()).into(),
         final_evaluation: evaluations.latest(),
         baseline_evaluation,
         time_per_episode_us: error_stats(&elapsed_us),
@@ -712,7 +723,7 @@ impl Observer<Babbler> for EpisodeLog {
         let r = report.weights.len() as f64;
         self.write_line(&EpisodeLine {
             episode: report.episode,
-            seed_index: Some(report.seed_index),
+            seed_index: report.seed_index,
             prototypes: report.prototypes,
             added: report.added.len(),
             learned: report.learned,

@@ -7,9 +7,9 @@
 use super::config::Config;
 use super::experiment::plant_of;
 use super::files::{read_json, write_json};
-use crate::core::SkillBabbler;
 use crate::core::predict_clipped;
 use crate::core::{ActionBounds, InverseModel, Plant, Prototypes, Rows, WorkspaceModel};
+use crate::core::{SkillBabbler, Strategy};
 use crate::error::{Error, Result};
 use crate::evaluation::metrics::{execute, outcome_error};
 use crate::learners::AnyModel;
@@ -40,16 +40,24 @@ pub struct BabblerSettings {
     pub episodes: u64,
     /// The learner's name (`elm`, `llm`, `hybrid`).
     pub learner: String,
+    /// The exploration strategy's name (`skill-babbling`, `goal-babbling`, …; absent in files
+    /// written before strategies could be chosen: the paper's).
+    #[serde(default = "paper_strategy")]
+    pub strategy: String,
     /// Settings of the binding that built the babbler (Python's constructor arguments), as
     /// it wrote them; the library keeps them unread.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub binding: Option<serde_json::Value>,
 }
 
+fn paper_strategy() -> String {
+    "skill-babbling".into()
+}
+
 impl BabblerSettings {
     /// The settings of `babbler`, whose model is `model`.
-    fn of<G: InverseModel>(
-        babbler: &SkillBabbler<G, Prototypes>,
+    fn of<G: InverseModel, S: Strategy>(
+        babbler: &SkillBabbler<G, Prototypes, S>,
         model: &AnyModel,
     ) -> BabblerSettings {
         BabblerSettings {
@@ -59,6 +67,7 @@ impl BabblerSettings {
             bounds: babbler.bounds().cloned(),
             episodes: babbler.episode(),
             learner: model.kind().name().into(),
+            strategy: babbler.strategy().name().into(),
             binding: None,
         }
     }
@@ -144,8 +153,8 @@ impl Skill {
     /// # std::fs::remove_file(&path).ok();
     /// # Ok::<(), skill_babbling::Error>(())
     /// ```
-    pub fn of_babbler<G: InverseModel + Clone + Into<AnyModel>>(
-        babbler: &SkillBabbler<G, Prototypes>,
+    pub fn of_babbler<G: InverseModel + Clone + Into<AnyModel>, S: Strategy>(
+        babbler: &SkillBabbler<G, Prototypes, S>,
         settings: Option<&Config>,
     ) -> Skill {
         let model: AnyModel = babbler.model().clone().into();

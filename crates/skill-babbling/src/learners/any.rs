@@ -1,17 +1,10 @@
 //! Any of the library's learners behind one type, so that a run, its checkpoint and its saved
 //! skill work the same with each, and a binding can hold one concrete babbler type.
 
-use crate::core::{
-    BabbleRng, Check, Demonstration, InverseModel, Learner, Prototypes, Samples, SkillBabbler,
-    Valid,
-};
+use crate::core::{BabbleRng, Check, Demonstration, InverseModel, Learner, Samples, Valid};
 use crate::error::{Error, Result};
 use crate::learners::{Elm, ElmParams, Hybrid, HybridLearner, HybridParams, Llm, LlmParams};
 use serde::{Deserialize, Serialize};
-
-/// The babbler with any of the library's learners and the paper's workspace model: one
-/// concrete type, without lifetimes or type parameters, for bindings and experiments.
-pub type Babbler = SkillBabbler<AnyModel, Prototypes>;
 
 /// Which learner, by name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]

@@ -9,7 +9,7 @@ pub use hybrid::{Hybrid, HybridLearner, HybridParams, ResidualGate};
 pub use llm::{Llm, LlmParams};
 pub mod any;
 
-pub use any::{AnyLearner, AnyModel, Babbler, LearnerKind};
+pub use any::{AnyLearner, AnyModel, LearnerKind};
 
 /// What the learners' tests share.
 #[cfg(test)]
