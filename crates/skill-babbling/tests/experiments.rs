@@ -482,3 +482,66 @@ fn a_task_registered_at_run_time_runs_through_the_harness() {
     assert!(skill.query(&[0.1, 0.0]).unwrap().error.is_some());
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// The benchmark's arm variants: symmetric ranges, outcome noise and targets in front. The
+/// babbler explores the noisy arm; the evaluation runs the noise-free one; the label and the
+/// test sets say which variant it is.
+#[test]
+fn planar_arm_variants_babble_noisy_and_evaluate_noise_free() {
+    use skill_babbling::tasks::planar_arm::PlanarArm;
+    let text = "dof = 5\nranges = \"symmetric\"\noutcome_noise = 0.02\ntargets = \"front\"\n\
+                episodes = 60\n";
+    let config = Config::from_toml("planar-arm", text)
+        .unwrap()
+        .resolve()
+        .unwrap();
+    assert_eq!(
+        config.label(),
+        "planar-arm-dof5-symmetric-noise20mm-front-hybrid-seed1"
+    );
+    let exp = Experiment::new(config).unwrap();
+    let arm = PlanarArm::symmetric(5).unwrap();
+    assert_eq!(exp.plant().action_bounds(), Some(arm.bounds()));
+    // Noise on the babbling plant, none on the evaluation's, for the same action.
+    let y = arm.demonstration(skill_babbling::tasks::planar_arm::JointRanges::Symmetric);
+    let clean = arm.end_effector(&y).to_vec();
+    assert_eq!(exp.evaluation_plant().rollout(&y).outcome, clean);
+    let noisy = exp.plant().rollout(&y).outcome;
+    assert_ne!(noisy, clean);
+    assert_eq!(
+        exp.plant().rollout(&y).outcome,
+        noisy,
+        "noise is a function of the action"
+    );
+    // The noise has the asked spread: 2000 actions, each coordinate's deviation.
+    let mut squares = 0.0;
+    for i in 0..2000 {
+        let q: Vec<f64> = (0..5).map(|k| ((i * 5 + k) as f64 * 0.37).sin()).collect();
+        let (a, b) = (arm.end_effector(&q), exp.plant().rollout(&q).outcome);
+        squares += (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2);
+    }
+    let sigma = (squares / 4000.0).sqrt();
+    assert!((0.019..0.021).contains(&sigma), "noise σ {sigma}");
+    for set in exp.test_sets() {
+        assert!(set.name.ends_with("-front") && !set.targets.is_empty());
+        assert!(set.targets.iter().all(|x| x[0] > 0.0));
+    }
+    let mut b = exp.babbler().unwrap();
+    for _ in 0..60 {
+        b.step(&**exp.plant()).unwrap();
+    }
+    let e = exp.evaluate(&b).unwrap();
+    let median = e.sets[0].error.median;
+    assert!(median.is_finite() && median < 0.3, "median {median}");
+
+    let e = Config::from_toml("planar-arm", "outcome_noise = -0.01\n")
+        .and_then(|c| c.resolve())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("outcome_noise") && e.contains("-0.01"), "{e}");
+    let e = Config::from_toml("planar-arm", "ranges = \"both\"\n")
+        .and_then(|c| c.resolve())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("ranges") || e.contains("both"), "{e}");
+}

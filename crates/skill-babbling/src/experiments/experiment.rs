@@ -23,6 +23,7 @@ use std::sync::Arc;
 pub struct Experiment {
     config: Valid<Config>,
     plant: Arc<dyn Plant>,
+    evaluation_plant: Arc<dyn Plant>,
     initial_action: Vec<f64>,
     test_sets: Vec<TestSet>,
     workspace_sample: Option<WorkspaceCoverage>,
@@ -57,6 +58,7 @@ impl Experiment {
         let c = &*config;
         let TaskSetup {
             plant,
+            evaluation_plant,
             demonstration: initial_action,
             test_sets,
             workspace_sample,
@@ -83,6 +85,7 @@ impl Experiment {
             .parallel(c.parallel)
             .check()?;
         Ok(Experiment {
+            evaluation_plant: evaluation_plant.unwrap_or_else(|| plant.clone()),
             plant,
             initial_action,
             test_sets,
@@ -112,6 +115,12 @@ impl Experiment {
     /// The plant (forward model).
     pub fn plant(&self) -> &Arc<dyn Plant> {
         &self.plant
+    }
+
+    /// The plant the evaluation runs the test targets on: [`Experiment::plant`] unless the
+    /// task gives a noise-free one for a noisy babbling plant.
+    pub fn evaluation_plant(&self) -> &Arc<dyn Plant> {
+        &self.evaluation_plant
     }
 
     /// The demonstration `y_ini` (length N).
@@ -178,9 +187,12 @@ impl Experiment {
     /// rollout metrics and, for the planar arms, the workspace model's coverage.
     pub fn evaluator(&self) -> Result<Evaluator> {
         let c = &*self.config;
-        let mut evaluator =
-            Evaluator::new(self.plant.clone(), self.test_sets.clone(), c.eval_every)?
-                .parallel(c.parallel);
+        let mut evaluator = Evaluator::new(
+            self.evaluation_plant.clone(),
+            self.test_sets.clone(),
+            c.eval_every,
+        )?
+        .parallel(c.parallel);
         for m in self.rollout_metrics.iter().cloned() {
             evaluator = evaluator.with_rollout_metric(m);
         }

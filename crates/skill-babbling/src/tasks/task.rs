@@ -158,8 +158,12 @@ pub struct Sizes {
 /// Everything a run of a task needs besides the learner and the babbling settings.
 #[derive(Clone)]
 pub struct TaskSetup {
-    /// The plant (forward model).
+    /// The plant (forward model) the babbler explores.
     pub plant: Arc<dyn Plant>,
+    /// The plant the evaluation executes the test targets on, where it is not `plant`: the
+    /// noise-free plant of a task whose babbling outcomes are noisy, so that the error
+    /// measures the skill and not the noise.
+    pub evaluation_plant: Option<Arc<dyn Plant>>,
     /// The demonstration's action `y_ini` (length N); its outcome is executed on the plant.
     pub demonstration: Vec<f64>,
     /// The test sets of the reaching error, the primary one first.
@@ -186,6 +190,7 @@ impl TaskSetup {
     ) -> TaskSetup {
         TaskSetup {
             plant,
+            evaluation_plant: None,
             demonstration,
             test_sets,
             workspace_sample: None,
@@ -251,7 +256,8 @@ pub trait Task: Send + Sync + 'static {
     /// The sizes of the task's spaces for resolved `settings`.
     fn sizes(&self, settings: &Self::Settings) -> Sizes;
 
-    /// Just the plant, for queries of a saved skill (no test sets are built).
+    /// Just the plant, for queries of a saved skill (no test sets are built): the plant the
+    /// skill is evaluated on (noise-free where the babbling plant is noisy).
     fn plant(&self, settings: &Self::Settings) -> Result<Arc<dyn Plant>>;
 
     /// Everything a run needs; a slow setup stops with [`Error::Cancelled`] once `monitor` asks.

@@ -12,7 +12,8 @@ use crate::error::{Error, Result, check};
 use std::f64::consts::PI;
 
 pub use task::{
-    ArmHeightSettings, ArmHeightTask, HeightStart, MAX_DOF, PlanarArmSettings, PlanarArmTask,
+    ArmHeightSettings, ArmHeightTask, ArmTargets, HeightStart, JointRanges, MAX_DOF,
+    PlanarArmSettings, PlanarArmTask,
 };
 pub use workspace::{
     ArmWorkspace, height_targets, paper_test_sets, paper_workspace, reaching_targets,
@@ -163,6 +164,106 @@ impl Plant for PlanarArm {
     }
     fn rollout(&self, action: &[f64]) -> Rollout {
         Rollout::outcome(self.end_effector(action).to_vec())
+    }
+}
+
+impl PlanarArm {
+    /// `n_joints` links of 1/N m, every joint in [−π/2, π/2]: a symmetric arm that reaches all
+    /// around its base (the benchmark's second range set; Rolf et al. 2011 use such arms).
+    pub fn symmetric(n_joints: usize) -> Result<Self> {
+        let n = check::at_least("dof", n_joints, 1)?;
+        PlanarArm::new(
+            vec![1.0 / n as f64; n],
+            ActionBounds::new(vec![-0.5 * PI; n], vec![0.5 * PI; n])?,
+        )
+    }
+
+    /// The `n_joints`-joint arm with the joint ranges `ranges`.
+    pub fn with_ranges(n_joints: usize, ranges: JointRanges) -> Result<Self> {
+        match ranges {
+            JointRanges::Paper => PlanarArm::paper(n_joints),
+            JointRanges::Symmetric => PlanarArm::symmetric(n_joints),
+        }
+    }
+
+    /// The demonstration for an arm of `ranges`: the centre of the joint ranges for the
+    /// paper's arms ([`PlanarArm::home_posture`]); for symmetric ones, whose centre is the
+    /// stretched and singular arm, joints 2..N bent by π/(2(N−1)) each (a quarter circle).
+    pub fn demonstration(&self, ranges: JointRanges) -> Vec<f64> {
+        match ranges {
+            JointRanges::Paper => self.home_posture(),
+            JointRanges::Symmetric => {
+                let n = self.dof();
+                let bend = if n > 1 {
+                    0.5 * PI / (n - 1) as f64
+                } else {
+                    0.0
+                };
+                (0..n).map(|i| if i == 0 { 0.0 } else { bend }).collect()
+            }
+        }
+    }
+}
+
+/// A planar arm whose outcomes carry zero-mean Gaussian noise of `sigma` m per coordinate
+/// (the benchmark's noisy arms). The noise is a function of the action's bits, so a run is
+/// the same on any number of threads and after a resume; repeating an action repeats its
+/// noise, as it would not on a robot, which no strategy here exploits (their actions are
+/// continuous draws).
+#[derive(Clone, Debug, PartialEq)]
+pub struct NoisyArm {
+    arm: PlanarArm,
+    sigma: f64,
+    /// The reach box widened by 10 σ: noise never makes an outcome invalid.
+    outcome_box: ActionBounds,
+}
+
+impl NoisyArm {
+    /// `arm` with outcome noise of standard deviation `sigma` (metres, ≥ 0).
+    pub fn new(arm: PlanarArm, sigma: f64) -> Result<Self> {
+        check::level("outcome_noise", sigma)?;
+        let r = arm.reach() * (1.0 + 1e-9) + 10.0 * sigma;
+        let outcome_box = ActionBounds::new(vec![-r, -r], vec![r, r])?;
+        Ok(NoisyArm {
+            arm,
+            sigma,
+            outcome_box,
+        })
+    }
+
+    /// The noise-free arm.
+    pub fn arm(&self) -> &PlanarArm {
+        &self.arm
+    }
+}
+
+impl Plant for NoisyArm {
+    fn action_dim(&self) -> usize {
+        self.arm.dof()
+    }
+    fn outcome_dim(&self) -> usize {
+        2
+    }
+    fn action_bounds(&self) -> Option<&ActionBounds> {
+        self.arm.action_bounds()
+    }
+    fn outcome_bounds(&self) -> Option<&ActionBounds> {
+        Some(&self.outcome_box)
+    }
+    fn rollout(&self, action: &[f64]) -> Rollout {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        // A 64-bit mix of the action's bits (the multiplier is 2^64 / φ) seeds the draw.
+        let key = action.iter().fold(0x5eed_u64, |h, v| {
+            (h.rotate_left(23) ^ v.to_bits()).wrapping_mul(0x9e37_79b9_7f4a_7c15)
+        });
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(key);
+        let [x, y] = self.arm.end_effector(action);
+        let noise = |rng: &mut rand_chacha::ChaCha8Rng| {
+            let z: f64 = StandardNormal.sample(rng);
+            self.sigma * z
+        };
+        Rollout::outcome(vec![x + noise(&mut rng), y + noise(&mut rng)])
     }
 }
 

@@ -1,7 +1,9 @@
 //! The planar-arm tasks as registered [`Task`]s: `planar-arm` (Sect. 4.2) and `arm-height`
 //! (Sect. 4.1).
 
-use super::{ArmHeight, PlanarArm, height_targets, paper_sigma_act, paper_workspace};
+use super::{
+    ArmHeight, NoisyArm, PlanarArm, TestSet, height_targets, paper_sigma_act, paper_workspace,
+};
 use crate::core::{Monitor, Plant};
 use crate::error::{Error, Result};
 use crate::evaluation::coverage::WorkspaceCoverage;
@@ -17,6 +19,28 @@ pub const MAX_DOF: usize = 1000;
 /// Sect. 4.2: an N-joint planar arm reaching 2-D end-effector positions.
 pub struct PlanarArmTask;
 
+/// The joint ranges of a planar arm.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum JointRanges {
+    /// The paper's (Sect. 4.2): joint 1 in [−0.3π, 0.3π], the others in [0, 2π/(N−1)].
+    #[default]
+    Paper,
+    /// Every joint in [−π/2, π/2]: the arm reaches all around its base.
+    Symmetric,
+}
+
+/// Which of the reachable set's test targets are measured.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ArmTargets {
+    /// All of them (the paper's two 76-target grids, docs/design.md §3).
+    #[default]
+    Around,
+    /// Those in front of the base (x > 0), the side the demonstration points to.
+    Front,
+}
+
 /// The settings of `planar-arm`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -24,6 +48,27 @@ pub struct PlanarArmSettings {
     /// Number of joints N (the paper's arm: 10).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dof: Option<usize>,
+    /// The joint ranges: `"paper"` (the default) or `"symmetric"` (±90° each).
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub ranges: JointRanges,
+    /// Standard deviation of Gaussian noise on each babbled outcome coordinate, metres (in
+    /// [0, 1]; 0). The evaluation runs the noise-free arm.
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub outcome_noise: f64,
+    /// The test targets: `"around"` (all, the default) or `"front"` (x > 0).
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub targets: ArmTargets,
+}
+
+fn is_default<T: Default + PartialEq>(value: &T) -> bool {
+    *value == T::default()
+}
+
+impl PlanarArmSettings {
+    /// The noise-free arm of these settings.
+    pub fn arm(&self) -> Result<PlanarArm> {
+        PlanarArm::with_ranges(self.dof(), self.ranges)
+    }
 }
 
 impl PlanarArmSettings {
@@ -46,7 +91,13 @@ impl Task for PlanarArmTask {
 
     fn preset(&self) -> (RunPreset, PlanarArmSettings) {
         // Sect. 4.2: a 10-joint arm, 1000 episodes, R = 10, γ = 0.1 m.
-        (RunPreset::default(), PlanarArmSettings { dof: Some(10) })
+        (
+            RunPreset::default(),
+            PlanarArmSettings {
+                dof: Some(10),
+                ..PlanarArmSettings::default()
+            },
+        )
     }
 
     fn resolve(&self, s: &mut PlanarArmSettings, _run: &RunView) -> Result<Resolved> {
@@ -62,6 +113,7 @@ impl Task for PlanarArmTask {
             ));
         }
         s.dof = Some(dof);
+        crate::error::check::in_range("outcome_noise", s.outcome_noise, 0.0, 1.0)?;
         // σ_act = 0.2·√(10/N) rad (docs/design.md §3; the paper refers to Rolf et al. 2011).
         Ok(Resolved::isotropic(paper_sigma_act(dof)))
     }
@@ -75,20 +127,51 @@ impl Task for PlanarArmTask {
     }
 
     fn plant(&self, s: &PlanarArmSettings) -> Result<Arc<dyn Plant>> {
-        Ok(Arc::new(PlanarArm::paper(s.dof())?))
+        Ok(Arc::new(s.arm()?))
     }
 
     fn setup(&self, s: &PlanarArmSettings, monitor: &dyn Monitor) -> Result<TaskSetup> {
-        let arm = PlanarArm::paper(s.dof())?;
+        let arm = s.arm()?;
         let ws = paper_workspace(&arm, monitor)?;
-        let home = arm.home_posture();
-        let mut setup = TaskSetup::new(Arc::new(arm), home, ws.test_sets);
+        let home = arm.demonstration(s.ranges);
+        let test_sets = match s.targets {
+            ArmTargets::Around => ws.test_sets,
+            ArmTargets::Front => ws
+                .test_sets
+                .into_iter()
+                .map(|t| TestSet {
+                    targets: t.targets.into_iter().filter(|x| x[0] > 0.0).collect(),
+                    name: format!("{}-front", t.name),
+                    ..t
+                })
+                .collect(),
+        };
+        let noisy = s.outcome_noise > 0.0;
+        let plant: Arc<dyn Plant> = if noisy {
+            Arc::new(NoisyArm::new(arm.clone(), s.outcome_noise)?)
+        } else {
+            Arc::new(arm.clone())
+        };
+        let mut setup = TaskSetup::new(plant, home, test_sets);
+        if noisy {
+            setup.evaluation_plant = Some(Arc::new(arm));
+        }
         setup.workspace_sample = Some(WorkspaceCoverage::from_points(ws.points)?);
         Ok(setup)
     }
 
     fn label(&self, s: &PlanarArmSettings) -> String {
-        format!("-dof{}", s.dof())
+        let mut label = format!("-dof{}", s.dof());
+        if s.ranges == JointRanges::Symmetric {
+            label.push_str("-symmetric");
+        }
+        if s.outcome_noise > 0.0 {
+            label.push_str(&format!("-noise{}mm", (s.outcome_noise * 1000.0).round()));
+        }
+        if s.targets == ArmTargets::Front {
+            label.push_str("-front");
+        }
+        label
     }
 
     fn flags(&self) -> Vec<TaskFlag> {
