@@ -234,3 +234,41 @@ fn adaptive_noise_moves_its_factors_and_keeps_them_in_range() {
     assert!(scale.iter().all(|s| (0.1..=10.0).contains(s)), "{scale:?}");
     assert!(scale.iter().any(|s| (s - 1.0).abs() > 0.05), "{scale:?}");
 }
+
+/// A checkpoint whose strategy state does not fit the task (a corrupted or foreign file) is
+/// refused by `restore`, and the babbler is left as it was.
+#[test]
+fn a_strategy_state_that_does_not_fit_is_refused() {
+    let plant = arm(5);
+    let cases: [(StrategyKind, &str); 4] = [
+        (StrategyKind::GoalBabbling, "offset"),
+        (StrategyKind::AdaptiveNoise, "scale"),
+        (StrategyKind::RandomGoalNn, "outcomes"),
+        (StrategyKind::SaggRiac, "regions"),
+    ];
+    for (kind, field) in cases {
+        let mut b = babbler(&plant, 5, 1, strategy(kind));
+        for _ in 0..5 {
+            b.step(&plant).unwrap();
+        }
+        let mut json = serde_json::to_value(b.state()).unwrap();
+        let s = &mut json["strategy"];
+        // Emptied: the path's offset, the noise factors, the memory's outcomes (its actions
+        // stay), the region tree.
+        let target = match field {
+            "offset" => &mut s["path"]["offset"],
+            "outcomes" => &mut s["outcomes"]["data"],
+            other => &mut s[other],
+        };
+        *target = serde_json::json!([]);
+        let state: BabblerState<_, _, AnyStrategy> = serde_json::from_value(json).unwrap();
+        let before = b.state();
+        let e = b.restore(state).unwrap_err().to_string();
+        assert!(e.contains(kind.name()), "{kind}: {e}");
+        assert_eq!(
+            serde_json::to_value(b.state()).unwrap(),
+            serde_json::to_value(before).unwrap(),
+            "{kind}"
+        );
+    }
+}

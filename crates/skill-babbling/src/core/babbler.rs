@@ -826,6 +826,7 @@ impl<G: InverseModel, W: WorkspaceModel, S: Strategy> SkillBabbler<G, W, S> {
                 ));
             }
         }
+        state.strategy.check_state(n, m)?;
         self.episode = state.episode;
         self.since_growth = state.since_growth;
         self.since_learned = state.since_learned;

@@ -136,6 +136,14 @@ pub trait Strategy: Send + Sync {
 
     /// Undoes what the pending [`Strategy::propose`] changed (the proposal was withdrawn).
     fn withdraw(&mut self) {}
+
+    /// Checks that a state read from a checkpoint fits a task of action dimension `n` and
+    /// outcome dimension `m`, so that a corrupted or foreign file is an error, not a panic
+    /// in the next episode.
+    fn check_state(&self, n: usize, m: usize) -> Result<()> {
+        let _ = (n, m);
+        Ok(())
+    }
 }
 
 /// The paper's exploration (Algorithm 1, lines 4-7): a seed prototype by the babbler's seed

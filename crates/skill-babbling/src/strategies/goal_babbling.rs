@@ -313,4 +313,31 @@ impl Strategy for GoalBabbling {
     fn withdraw(&mut self) {
         self.next = None;
     }
+
+    fn check_state(&self, n: usize, m: usize) -> Result<()> {
+        for p in std::iter::once(&self.path).chain(&self.next) {
+            // An empty path is one that has not started yet.
+            if p.target.is_empty() {
+                continue;
+            }
+            let homing = p.home_steps > 0;
+            super::state_fits(
+                "goal-babbling",
+                &[
+                    (p.target.len(), m),
+                    (p.goal.len(), m),
+                    (p.last_outcome.len(), m),
+                    (p.last_target.len(), m),
+                    (p.offset.len(), n),
+                    (p.last_action.len(), n),
+                    (p.matrix.len(), m * n),
+                    (p.last_action_proposed.len(), n),
+                    (if homing { p.home_from.len() } else { n }, n),
+                    (if homing { p.home_target_from.len() } else { m }, m),
+                    (usize::from(p.home_steps > p.home_total), 0),
+                ],
+            )?;
+        }
+        Ok(())
+    }
 }

@@ -93,6 +93,18 @@ fn repeat_row(row: &[f64], r: usize) -> Rows {
     out
 }
 
+/// `Ok` if every `(length, expected)` pair matches, else the error for `what` of a saved
+/// strategy state.
+fn state_fits(what: &str, lengths: &[(usize, usize)]) -> Result<()> {
+    if lengths.iter().all(|(got, want)| got == want) {
+        Ok(())
+    } else {
+        Err(Error::IncompatibleState(format!(
+            "the saved {what} state does not fit this task's dimensions"
+        )))
+    }
+}
+
 fn squared_distance(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(u, v)| (u - v) * (u - v)).sum()
 }
@@ -380,5 +392,8 @@ impl Strategy for AnyStrategy {
     }
     fn withdraw(&mut self) {
         self.inner_mut().withdraw()
+    }
+    fn check_state(&self, n: usize, m: usize) -> Result<()> {
+        self.inner().check_state(n, m)
     }
 }

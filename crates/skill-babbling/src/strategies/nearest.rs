@@ -145,6 +145,19 @@ impl Strategy for RandomGoals {
 
     uniform_weighting!();
 
+    fn check_state(&self, n: usize, m: usize) -> Result<()> {
+        let k = self.outcomes.rows();
+        let cols = |c: usize, want: usize| if k == 0 { want } else { c };
+        super::state_fits(
+            "random-goal-nn",
+            &[
+                (cols(self.outcomes.cols(), m), m),
+                (cols(self.actions.cols(), n), n),
+                (self.actions.rows(), k),
+            ],
+        )
+    }
+
     fn observe(&mut self, told: &Told<'_>) {
         let view = told.view;
         if self.outcomes.cols() == 0 {

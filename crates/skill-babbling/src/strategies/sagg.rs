@@ -299,6 +299,22 @@ impl Strategy for SaggRiac {
 
     uniform_weighting!();
 
+    fn check_state(&self, _n: usize, m: usize) -> Result<()> {
+        super::state_fits("sagg-riac", &[(usize::from(self.regions.is_empty()), 0)])?;
+        for r in &self.regions {
+            super::state_fits(
+                "sagg-riac",
+                &[
+                    (r.lower.len(), m),
+                    (r.upper.len(), m),
+                    (r.goals.cols(), m),
+                    (r.goals.rows(), r.competence.len()),
+                ],
+            )?;
+        }
+        Ok(())
+    }
+
     fn observe(&mut self, told: &Told<'_>) {
         let view = told.view;
         for i in 0..view.len() {

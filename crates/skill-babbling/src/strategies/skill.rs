@@ -279,6 +279,20 @@ impl Strategy for SkillBabbling {
     fn withdraw(&mut self) {
         self.pending = None;
     }
+
+    fn check_state(&self, n: usize, _m: usize) -> Result<()> {
+        let adaptive = self.params.adaptive_noise.is_some();
+        let squares = self.mean_square.len();
+        super::state_fits(
+            self.name(),
+            &[
+                (self.scale.len(), if adaptive { n } else { 0 }),
+                (squares, if squares == 0 { 0 } else { n }),
+                (self.progress.len(), self.error.len()),
+                (self.pending.as_ref().map_or(n, |p| p.draws.cols()), n),
+            ],
+        )
+    }
 }
 
 /// Noise that adds nothing: the paper's proposal before its noise.
