@@ -84,6 +84,10 @@ struct Settings {
     /// `skill_episode` says which).
     #[arg(long)]
     keep_best: bool,
+    /// Probes per prototype at the end of the run, for the skill's expected error (0: none;
+    /// `query` then cannot say how far to trust a target) [default: 3].
+    #[arg(long)]
+    probes: Option<usize>,
     /// The task's own settings (each task's shortcuts; `--set KEY=VALUE` for any).
     #[command(flatten)]
     task: TaskFlags,
@@ -348,6 +352,9 @@ impl Settings {
         if self.keep_best {
             c.keep_best = true;
         }
+        if let Some(p) = self.probes {
+            c.probes = p;
+        }
         Ok(c.resolve()?)
     }
 
@@ -367,10 +374,11 @@ impl Settings {
                 || self.strategy.is_some()
                 || self.plateau.is_some()
                 || self.keep_best
+                || self.probes.is_some()
             {
                 bail!(
                     "--resume continues with the run's own settings: drop --config, --seed, \
-                     --strategy, --plateau, --keep-best and the task's flags ({})",
+                     --strategy, --plateau, --keep-best, --probes and the task's flags ({})",
                     self.task.given().join(", ")
                 );
             }

@@ -208,6 +208,10 @@ pub fn print_answer(a: &Answer) {
         a.nearest_prototype,
         a.gamma
     );
+    match a.expected_error {
+        Some(e) => println!("expected   error {e:.4} (measured nearby by the run's probes)"),
+        None => println!("expected   unknown: the skill was learned without probes"),
+    }
     if a.feasible == Some(false) {
         println!("motion     COLLIDES or leaves the joint ranges");
     }

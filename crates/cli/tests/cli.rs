@@ -122,6 +122,15 @@ fn short_run_writes_results_and_answers_queries() {
     let far = run(&["query", out.to_str().unwrap(), "--target", "-0.9,-0.9"]);
     assert!(far.status.success());
     assert!(stdout(&far).contains("OUTSIDE"), "{}", stdout(&far));
+    // The skill says how far to trust it: measured when the run ended, larger outside.
+    let near = a["expected_error"].as_f64().unwrap();
+    assert!(near > 0.0 && near < 0.2, "{a}");
+    assert!(
+        stdout(&far).contains("expected   error"),
+        "{}",
+        stdout(&far)
+    );
+    assert!(sets[0]["calibration"].as_f64().is_some(), "{summary}");
 
     // A second run into the same folder must not silently overwrite it.
     let again = run(&[
@@ -133,6 +142,40 @@ fn short_run_writes_results_and_answers_queries() {
         out.to_str().unwrap(),
     ]);
     assert_rejected(&again, &["--resume", "--force"]);
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+/// `--probes 0` runs without measuring the skill (its query says so); a bad count is refused
+/// by name.
+#[test]
+fn probes_can_be_turned_off_and_are_checked() {
+    let out = tmp("no-probes");
+    let o = run(&[
+        "run",
+        "planar-arm",
+        "--episodes",
+        "20",
+        "--probes",
+        "0",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let settings = std::fs::read_to_string(out.join("settings.toml")).unwrap();
+    assert!(settings.contains("probes = 0"), "{settings}");
+    let q = run(&["query", out.to_str().unwrap(), "--target", "0.5,0.3"]);
+    assert!(stdout(&q).contains("without probes"), "{}", stdout(&q));
+    let refused = tmp("bad-probes");
+    let bad = run(&[
+        "run",
+        "planar-arm",
+        "--probes",
+        "101",
+        "--out",
+        refused.to_str().unwrap(),
+    ]);
+    assert_rejected(&bad, &["probes", "101", "[0, 100]"]);
+    assert!(!refused.exists(), "a refused run makes no folder");
     std::fs::remove_dir_all(&out).unwrap();
 }
 

@@ -54,6 +54,13 @@ pub struct Settings {
     pub strategy: AnyStrategy,
     pub seed: u64,
     pub parallel: bool,
+    /// Probes per prototype when `run` ends (absent in settings saved before probes: 3).
+    #[serde(default = "default_probes")]
+    pub probes: usize,
+}
+
+fn default_probes() -> usize {
+    BabblingParams::new(1, 1.0).probes
 }
 
 /// Where a babbler's components come from.
@@ -239,6 +246,7 @@ fn build_custom(
     let m = s.initial_outcome.len();
     let params = BabblingParams::new(s.rollouts, s.sigma_task)
         .parallel(s.parallel)
+        .probes(s.probes)
         .check()
         .map_err(lib_err)?;
     let noise = match &s.sigma_act {
@@ -299,7 +307,7 @@ pub(crate) fn write_skill(
 ///
 /// ``Babbler(initial_action, initial_outcome, rollouts=10, gamma=0.1, sigma_act=0.2,
 /// sigma_task=None, bounds=None, learner="hybrid", criteria=(), seed=1, parallel=False,
-/// strategy=None, outcome_bounds=None)``
+/// strategy=None, outcome_bounds=None, probes=3)``
 ///
 /// - ``initial_action``: the demonstration y_ini, shape (N,), action units (e.g. rad).
 /// - ``initial_outcome``: its outcome x_ini, shape (M,), task-space units (e.g. m).
@@ -323,6 +331,10 @@ pub(crate) fn write_skill(
 ///   ``"competence-adaptive"``, ``"motor-babbling"``, ``"goal-babbling"``,
 ///   ``"random-goal-nn"``, ``"sagg-riac"``, or a dict such as
 ///   ``{"kind": "goal-babbling", "home_probability": 0.2}``.
+/// - ``parallel``: run an episode's rollouts of a Rust plant on all cores (results do not
+///   depend on it).
+/// - ``probes``: probes per prototype with which ``run`` measures the skill when it ends, for
+///   ``expected_error`` (0 to 100; 0: none). Nothing is learned from them.
 ///
 /// Arrays may be float32, integer or lists: they are converted to float64.
 #[pyclass(module = "skill_babbling", name = "Babbler")]
@@ -429,6 +441,18 @@ impl PyBabbler {
         }))
     }
 
+    /// [`PyBabbler::calibrate`] on a plant already checked; a paper experiment's plant runs
+    /// without the GIL.
+    fn calibrate_on(&mut self, py: Python<'_>, plant: &AnyPlant) -> PyResult<usize> {
+        let failure = self.failure.clone();
+        let inner = &mut self.inner;
+        let measured = match plant {
+            AnyPlant::Python(p) => inner.calibrate(p),
+            AnyPlant::Rust(p) => py.detach(|| inner.calibrate(&**p)),
+        };
+        measured.map_err(|e| to_py(e, Some(&failure)))
+    }
+
     /// One episode on `plant`; a paper experiment's plant runs without the GIL.
     fn step_on(&mut self, py: Python<'_>, plant: &AnyPlant) -> PyResult<EpisodeReport> {
         match plant {
@@ -452,7 +476,7 @@ impl PyBabbler {
     #[new]
     #[pyo3(signature = (initial_action, initial_outcome, rollouts=10, gamma=0.1, sigma_act=None,
         sigma_task=None, bounds=None, learner=None, criteria=None, seed=1, parallel=false,
-        strategy=None, outcome_bounds=None))]
+        strategy=None, outcome_bounds=None, probes=3))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         initial_action: &Bound<'_, PyAny>,
@@ -468,6 +492,7 @@ impl PyBabbler {
         parallel: bool,
         strategy: Option<&Bound<'_, PyAny>>,
         outcome_bounds: Option<&Bound<'_, PyAny>>,
+        probes: i64,
     ) -> PyResult<Self> {
         let y = vector(initial_action, "initial_action", None)?;
         let x = vector(initial_outcome, "initial_outcome", None)?;
@@ -494,6 +519,12 @@ impl PyBabbler {
         if seed < 0 {
             return Err(PyValueError::new_err(format!(
                 "`seed` = {seed}: must be an integer >= 0"
+            )));
+        }
+        if !(0..=skill_babbling::core::MAX_PROBES as i64).contains(&probes) {
+            return Err(PyValueError::new_err(format!(
+                "`probes` = {probes}: must be an integer in [0, {}]",
+                skill_babbling::core::MAX_PROBES
             )));
         }
         if !(gamma.is_finite() && gamma > 0.0) {
@@ -532,6 +563,7 @@ impl PyBabbler {
             bounds,
             seed: seed as u64,
             parallel,
+            probes: probes as usize,
         };
         let failure = Failure::default();
         let inner = build_custom(&settings, &crits, &failure)?;
@@ -664,7 +696,42 @@ impl PyBabbler {
                 }
             }
         }
+        // As a run of the CLI ends: the skill is measured for `expected_error`.
+        if done > 0 && slf.borrow().inner.params().probes > 0 {
+            slf.borrow_mut().calibrate_on(py, &plant)?;
+        }
         Ok(done)
+    }
+
+    /// Measures the skill as it is now, as ``run`` does when it ends: executes the
+    /// noise-free action for ``probes`` targets per prototype (at least one) on ``plant`` in
+    /// one call of (K, N) actions, and keeps their errors for ``expected_error``. Nothing is
+    /// learned. Returns the number of probes measured.
+    fn calibrate(&mut self, py: Python<'_>, plant: &Bound<'_, PyAny>) -> PyResult<usize> {
+        let plant = self.plant_of(plant)?;
+        self.calibrate_on(py, &plant)
+    }
+
+    /// The error expected when the skill is asked for ``targets`` (K, M) (or (M,)): (K,) (or
+    /// a float), task-space units, from the errors measured nearby by the last calibration
+    /// (``run``'s end, or ``calibrate``) plus the distance beyond the explored workspace.
+    fn expected_error<'py>(
+        &self,
+        py: Python<'py>,
+        targets: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let (t, single) = rows(targets, "targets", None, self.m(), true)?;
+        if self.inner.error_map().is_empty() {
+            return Err(PyValueError::new_err(
+                "no expected error yet: the skill has not been measured; call \
+                 calibrate(plant), or run(plant, ...) with probes > 0",
+            ));
+        }
+        let e: Vec<f64> = t
+            .iter()
+            .map(|x| self.inner.expected_error(x).unwrap_or(f64::INFINITY))
+            .collect();
+        floats_out(py, e, single)
     }
 
     /// The actions for ``targets``: shape (K, M) (or (M,) for one target), task-space units;
@@ -879,6 +946,14 @@ fn prototypes_of<'py>(py: Python<'py>, ws: &Prototypes) -> Bound<'py, PyAny> {
     array2(py, &r).into_any()
 }
 
+/// `values` as a NumPy array (K,), or its one value as a float where the input was one row.
+fn floats_out(py: Python<'_>, values: Vec<f64>, single: bool) -> PyResult<Bound<'_, PyAny>> {
+    if single {
+        return Ok(pyo3::types::PyFloat::new(py, values[0]).into_any());
+    }
+    Ok(numpy::PyArray1::from_vec(py, values).into_any())
+}
+
 fn inside_of<'py>(
     py: Python<'py>,
     ws: &Prototypes,
@@ -998,6 +1073,24 @@ impl PySkill {
     #[getter]
     fn prototypes<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
         prototypes_of(py, &self.workspace)
+    }
+
+    /// The error expected when the skill is asked for ``targets`` (K, M) (or (M,)): (K,) (or
+    /// a float), task-space units, from the errors its run measured as it ended plus the
+    /// distance beyond the explored workspace.
+    fn expected_error<'py>(
+        &self,
+        py: Python<'py>,
+        targets: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let (t, single) = rows(targets, "targets", None, self.workspace.dim(), true)?;
+        let Some(skill) = &self.skill else {
+            return Err(PyValueError::new_err(
+                "this skill file holds no expected error (an older Python skill file)",
+            ));
+        };
+        let e = skill.expected_error(&t).map_err(lib_err)?;
+        floats_out(py, e, single)
     }
 
     /// The experiment's name, or None for a skill babbled on a Python plant.

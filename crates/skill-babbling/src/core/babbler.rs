@@ -5,6 +5,7 @@
 //! ask → plant → tell.
 
 use super::BabbleRng;
+use super::confidence::ErrorMap;
 use super::criteria::{Criterion, EpisodeView};
 use super::episode::{EpisodeReport, Proposal, StopReason, StopRule};
 use super::exploration::ExplorationNoise;
@@ -31,6 +32,19 @@ pub struct BabblingParams {
     /// Run the R rollouts of an episode on rayon's thread pool. Results never depend on it;
     /// it pays off only for plants whose rollout costs more than a few microseconds.
     pub parallel: bool,
+    /// Probes per prototype with which [`SkillBabbler::run`] measures the skill when it ends
+    /// (its budget, convergence or a plateau; not an interruption), for
+    /// [`SkillBabbler::expected_error`] (0 to [`MAX_PROBES`]; 3; 0: no measurement). Each
+    /// probe is one rollout of the noise-free action `g(x*)`; nothing is learned from them.
+    #[serde(default = "default_probes")]
+    pub probes: usize,
+}
+
+/// The most probes per prototype the loop accepts.
+pub const MAX_PROBES: usize = 100;
+
+fn default_probes() -> usize {
+    3
 }
 
 /// The largest number of rollouts per episode the loop accepts.
@@ -43,12 +57,18 @@ impl BabblingParams {
             rollouts,
             sigma_task,
             parallel: false,
+            probes: default_probes(),
         }
     }
 
     /// The same settings with rollouts run in parallel (or not).
     pub fn parallel(self, parallel: bool) -> Self {
         BabblingParams { parallel, ..self }
+    }
+
+    /// The same settings with `probes` probes per prototype at the end of a run.
+    pub fn probes(self, probes: usize) -> Self {
+        BabblingParams { probes, ..self }
     }
 }
 
@@ -62,6 +82,13 @@ impl Check for BabblingParams {
             ));
         }
         check::scale("sigma_task", self.sigma_task)?;
+        if self.probes > MAX_PROBES {
+            return Err(Error::setting(
+                "probes",
+                self.probes,
+                format!("an integer in [0, {MAX_PROBES}]"),
+            ));
+        }
         Ok(())
     }
 }
@@ -93,6 +120,10 @@ pub struct BabblerState<G, W, S = AroundSeed> {
     /// could be chosen: the paper's, which keeps no state).
     #[serde(default)]
     pub strategy: S,
+    /// The errors the probes measured (absent in states saved before probes, or before any
+    /// measurement).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub errors: Option<ErrorMap>,
 }
 
 /// Runs skill babbling (Algorithm 1): the inverse model `G`, the workspace model `W` and the
@@ -122,6 +153,7 @@ pub struct SkillBabbler<G, W, S = AroundSeed> {
     pending: Option<Proposal>,
     /// The random stream as it stood before the pending ask, for [`SkillBabbler::withdraw`].
     pending_rng: Option<BabbleRng>,
+    errors: ErrorMap,
 }
 
 /// Assembles a [`SkillBabbler`] from its components; see [`SkillBabbler::builder`].
@@ -136,6 +168,7 @@ pub struct SkillBabblerBuilder<L, W, S = AroundSeed> {
     bounds: Option<ActionBounds>,
     outcome_bounds: Option<ActionBounds>,
     seed: u64,
+    point_dim: Option<usize>,
 }
 
 impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W, AroundSeed> {
@@ -161,6 +194,7 @@ impl<G: InverseModel, W: WorkspaceModel> SkillBabbler<G, W, AroundSeed> {
             bounds: None,
             outcome_bounds: None,
             seed: 0,
+            point_dim: None,
         }
     }
 }
@@ -179,6 +213,7 @@ impl<L: Learner, W: WorkspaceModel, S: Strategy> SkillBabblerBuilder<L, W, S> {
             bounds: self.bounds,
             outcome_bounds: self.outcome_bounds,
             seed: self.seed,
+            point_dim: self.point_dim,
         }
     }
 
@@ -191,6 +226,13 @@ impl<L: Learner, W: WorkspaceModel, S: Strategy> SkillBabblerBuilder<L, W, S> {
     /// Adds several weighting criteria, in order.
     pub fn criteria(mut self, criteria: impl IntoIterator<Item = Box<dyn Criterion>>) -> Self {
         self.criteria.extend(criteria);
+        self
+    }
+
+    /// Where the outcome stacks points of `point_dim` values (via points), the probes measure
+    /// the error per point, as the evaluation does (default: over the whole outcome).
+    pub fn point_dim(mut self, point_dim: Option<usize>) -> Self {
+        self.point_dim = point_dim;
         self
     }
 
@@ -309,6 +351,9 @@ impl<L: Learner, W: WorkspaceModel, S: Strategy> SkillBabblerBuilder<L, W, S> {
             bounds: self.bounds.as_ref(),
             outcome_bounds: self.outcome_bounds.as_ref(),
         })?;
+        // The workspace model's radius, or where it has none, σ_tsk = 0.75 γ (Sect. 4).
+        let gamma = workspace.radius().unwrap_or(params.sigma_task / 0.75);
+        let errors = ErrorMap::new(m, gamma, self.point_dim)?;
         let mut rng = BabbleRng::seed_from_u64(self.seed);
         let demo = Demonstration::new(y_ini, x_ini);
         let model = self.learner.init(&demo, &mut rng)?;
@@ -342,6 +387,7 @@ impl<L: Learner, W: WorkspaceModel, S: Strategy> SkillBabblerBuilder<L, W, S> {
             samples: Samples::new(m, n),
             pending: None,
             pending_rng: None,
+            errors,
         })
     }
 }
@@ -613,6 +659,78 @@ impl<G: InverseModel, W: WorkspaceModel, S: Strategy> SkillBabbler<G, W, S> {
         Ok(report)
     }
 
+    /// The targets that [`SkillBabbler::calibrate`] probes: for each prototype, the prototype
+    /// and `probes − 1` targets about γ/2 from it (at least one per prototype), P·probes × M.
+    pub fn calibration_targets(&self) -> Rows {
+        calibration_targets(
+            &self.workspace,
+            self.errors.gamma(),
+            self.params.probes.max(1),
+        )
+    }
+
+    /// Measures the skill as it is now: executes `g(x*)`, unperturbed and clipped to the
+    /// bounds, for every [`SkillBabbler::calibration_targets`] in one batch on `plant`, and
+    /// keeps the errors for [`SkillBabbler::expected_error`] (replacing earlier ones).
+    /// [`SkillBabbler::run`] calls it when a run ends; nothing is learned from it, so the run
+    /// goes on as it would have without. Returns how many probes were measured.
+    pub fn calibrate<P: Plant + ?Sized>(&mut self, plant: &P) -> Result<usize> {
+        let targets = self.calibration_targets();
+        let actions = self.predict(&targets)?;
+        let rollouts = plant.rollout_batch(actions.as_slice(), self.params.parallel)?;
+        let outcomes = outcome_rows(&rollouts, self.outcome_dim())?;
+        self.calibrate_with(&targets, &outcomes)
+    }
+
+    /// [`SkillBabbler::calibrate`] for a loop of its own: `targets` (K × M, e.g. the
+    /// [`SkillBabbler::calibration_targets`]) and what executing the model's actions for them
+    /// reached, `outcomes` (K × M; a non-finite row is a failed execution, left out). Replaces
+    /// the measured errors; returns how many were measured.
+    pub fn calibrate_with(&mut self, targets: &Rows, outcomes: &Rows) -> Result<usize> {
+        let m = self.outcome_dim();
+        if targets.cols() != m || outcomes.cols() != m {
+            return Err(Error::dimension(
+                "calibration targets and outcomes (columns)",
+                m,
+                targets.cols().max(outcomes.cols()),
+            ));
+        }
+        if targets.rows() != outcomes.rows() {
+            return Err(Error::dimension(
+                "calibration outcomes (rows)",
+                targets.rows(),
+                outcomes.rows(),
+            ));
+        }
+        check::finite("calibration targets", targets.as_slice())?;
+        let mut errors = self.errors.emptied();
+        for (x, o) in targets.iter().zip(outcomes.iter()) {
+            errors.push(x, o, self.episode);
+        }
+        let measured = errors.len();
+        self.errors = errors;
+        Ok(measured)
+    }
+
+    /// The errors the last calibration measured.
+    pub fn error_map(&self) -> &ErrorMap {
+        &self.errors
+    }
+
+    /// The errors the last calibration measured, if it measured the model as it is now (no
+    /// episode since): what an evaluation may compare with the errors it measures.
+    pub fn current_error_map(&self) -> Option<&ErrorMap> {
+        (self.errors.measured_at() == Some(self.episode)).then_some(&self.errors)
+    }
+
+    /// The error expected when the skill is asked for `x` (length M), task-space units:
+    /// measured nearby by the probes, plus the distance beyond the explored workspace
+    /// ([`ErrorMap::expected_error`]). `None` before the first probe, or if `x` has the
+    /// wrong length.
+    pub fn expected_error(&self, x: &[f64]) -> Option<f64> {
+        self.errors.expected_error(x, self.workspace.distance(x))
+    }
+
     /// The combined weights (5): the strategy's weight (the paper's: efficiency) times all
     /// criteria, 0 for invalid rollouts.
     fn weigh(&self, view: &EpisodeView<'_>) -> Result<Vec<f64>> {
@@ -704,10 +822,16 @@ impl<G: InverseModel, W: WorkspaceModel, S: Strategy> SkillBabbler<G, W, S> {
                 break StopReason::Converged;
             }
             let report = self.step(plant)?;
-            if observers.episode(self, &report)? == Control::Stop {
-                break StopReason::Observer;
+            match observers.episode(self, &report)? {
+                Control::Continue => {}
+                Control::Stop => break StopReason::Observer,
+                Control::Plateau => break StopReason::Plateau,
             }
         };
+        // An interrupted run is measured when it is resumed and ends.
+        if reason != StopReason::Observer && self.params.probes > 0 {
+            self.calibrate(plant)?;
+        }
         observers.finish(self, reason)?;
         Ok(reason)
     }
@@ -787,6 +911,7 @@ impl<G: InverseModel, W: WorkspaceModel, S: Strategy> SkillBabbler<G, W, S> {
             pending: self.pending.clone(),
             pending_rng: self.pending_rng.clone(),
             strategy: self.strategy.clone(),
+            errors: (!self.errors.is_empty()).then(|| self.errors.clone()),
         }
     }
 
@@ -827,6 +952,14 @@ impl<G: InverseModel, W: WorkspaceModel, S: Strategy> SkillBabbler<G, W, S> {
             }
         }
         state.strategy.check_state(n, m)?;
+        if let Some(errors) = &state.errors {
+            errors.check()?;
+            if errors.dim() != m {
+                return Err(Error::IncompatibleState(
+                    "saved error map does not fit the run".into(),
+                ));
+            }
+        }
         self.episode = state.episode;
         self.since_growth = state.since_growth;
         self.since_learned = state.since_learned;
@@ -836,6 +969,10 @@ impl<G: InverseModel, W: WorkspaceModel, S: Strategy> SkillBabbler<G, W, S> {
         self.pending = state.pending;
         self.pending_rng = state.pending_rng;
         self.strategy = state.strategy;
+        self.errors = match state.errors {
+            Some(errors) => errors,
+            None => self.errors.emptied(),
+        };
         Ok(())
     }
 
@@ -844,6 +981,56 @@ impl<G: InverseModel, W: WorkspaceModel, S: Strategy> SkillBabbler<G, W, S> {
         (self.model, self.workspace)
     }
 }
+
+/// The outcomes of `rollouts` as rows of `m` values; an error naming the first of another
+/// length.
+fn outcome_rows(rollouts: &[Rollout], m: usize) -> Result<Rows> {
+    let mut out = Rows::with_cols(m);
+    for (i, r) in rollouts.iter().enumerate() {
+        if r.outcome.len() != m {
+            return Err(Error::OutcomeDimension {
+                rollout: i,
+                expected: m,
+                got: r.outcome.len(),
+            });
+        }
+        out.push(&r.outcome);
+    }
+    Ok(out)
+}
+
+/// For each prototype of `workspace`, the prototype and `per_prototype − 1` targets drawn
+/// about `gamma`/2 from it (Gaussian, σ = γ/2 per coordinate), P·per_prototype × M. The draws
+/// come from a stream seeded by the prototype's index alone, so the same workspace gives the
+/// same targets whatever the run's history.
+pub fn calibration_targets<W: WorkspaceModel + ?Sized>(
+    workspace: &W,
+    gamma: f64,
+    per_prototype: usize,
+) -> Rows {
+    use rand_distr::{Distribution, Normal};
+    let m = workspace.dim();
+    let mut out = Rows::with_cols(m);
+    let Ok(spread) = Normal::new(0.0, gamma / 2.0) else {
+        return out;
+    };
+    let mut x = vec![0.0; m];
+    for i in 0..workspace.len() {
+        let centre = workspace.prototype(i);
+        out.push(centre);
+        let mut rng = BabbleRng::seed_from_u64(CALIBRATION_STREAM ^ i as u64);
+        for _ in 1..per_prototype {
+            for (v, &c) in x.iter_mut().zip(centre) {
+                *v = c + spread.sample(&mut rng);
+            }
+            out.push(&x);
+        }
+    }
+    out
+}
+
+/// Seeds the calibration targets' draws (with the prototype's index).
+const CALIBRATION_STREAM: u64 = 0x6361_6c69_6272_6174;
 
 /// `g(x)` for every row of `targets` (K × M), clipped to `bounds`: K × N actions.
 pub fn predict_clipped<G: InverseModel + ?Sized>(

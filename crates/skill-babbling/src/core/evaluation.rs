@@ -62,6 +62,9 @@ impl Evaluation {
             if let Some(c) = s.coverage {
                 out.push((format!("{}.coverage", s.name), c));
             }
+            if let Some(c) = s.calibration {
+                out.push((format!("{}.calibration", s.name), c));
+            }
             for (m, v) in &s.rollout_metrics {
                 out.push((format!("{}.{m}", s.name), *v));
             }
@@ -117,6 +120,11 @@ pub struct SetEvaluation {
     /// feature).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub coverage: Option<f64>,
+    /// How well the expected error ranks the targets as their measured errors do:
+    /// Spearman's ρ over the set, in [−1, 1] (where the run probed; absent before the first
+    /// probe or when every error is equal).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<f64>,
 }
 
 /// The evaluations of a run, shared between the [`Evaluator`](crate::evaluation::Evaluator) that makes them and the
@@ -170,6 +178,14 @@ impl EvaluationLog {
     /// Appends an evaluation.
     pub fn push(&self, evaluation: Evaluation) {
         self.lock().push(evaluation);
+    }
+
+    /// Replaces the most recent evaluation by `evaluation` (of the same episode, with more
+    /// figures: the calibration measured when the run ended), or adds it if there is none.
+    pub fn replace_latest(&self, evaluation: Evaluation) {
+        let mut list = self.lock();
+        list.pop();
+        list.push(evaluation);
     }
 
     /// Replaces the list by `history` up to `episode` (a resumed run).

@@ -7,6 +7,7 @@
 //! model) with [`Observers`], watched from outside by a [`Monitor`].
 
 mod babbler;
+mod confidence;
 mod criteria;
 mod episode;
 mod evaluation;
@@ -21,8 +22,10 @@ mod strategy;
 pub(crate) mod workspace;
 
 pub use babbler::{
-    BabblerState, BabblingParams, MAX_ROLLOUTS, SkillBabbler, SkillBabblerBuilder, predict_clipped,
+    BabblerState, BabblingParams, MAX_PROBES, MAX_ROLLOUTS, SkillBabbler, SkillBabblerBuilder,
+    calibration_targets, predict_clipped,
 };
+pub use confidence::{ErrorMap, NEIGHBOURS, outcome_error};
 pub use criteria::{
     Criterion, Direction, Efficiency, EpisodeView, Feasible, InRegion, Softmax, SoftmaxNorm,
 };

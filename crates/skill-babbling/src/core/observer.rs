@@ -10,8 +10,11 @@ use crate::error::Result;
 pub enum Control {
     /// Keep babbling.
     Continue,
-    /// Stop after this episode.
+    /// Stop after this episode (an interruption: a resume goes on from here).
     Stop,
+    /// Stop after this episode because the run is done: its evaluations stopped improving.
+    /// It ends as at the end of its budget ([`StopReason::Plateau`]).
+    Plateau,
 }
 
 /// Watches a run: progress display, logging, checkpoints, evaluation.
@@ -142,12 +145,19 @@ impl<'a, B: ?Sized> Observers<'a, B> {
         self.list.iter_mut().try_for_each(|(o, _)| o.start(babbler))
     }
 
-    /// Runs the episode hooks that are due; [`Control::Stop`] if any asked to stop.
+    /// Runs the episode hooks that are due; [`Control::Stop`] if any asked to stop, else
+    /// [`Control::Plateau`] if any said the run is done.
     pub fn episode(&mut self, babbler: &B, report: &EpisodeReport) -> Result<Control> {
         let mut control = Control::Continue;
         for (o, f) in &mut self.list {
-            if f.is_due(report.episode) && o.episode(babbler, report)? == Control::Stop {
-                control = Control::Stop;
+            if !f.is_due(report.episode) {
+                continue;
+            }
+            match o.episode(babbler, report)? {
+                Control::Continue => {}
+                Control::Stop => control = Control::Stop,
+                Control::Plateau if control == Control::Continue => control = Control::Plateau,
+                Control::Plateau => {}
             }
         }
         Ok(control)

@@ -32,9 +32,21 @@ pub trait WorkspaceModel: Send + Sync {
     fn integrate(&mut self, x: &[f64]) -> bool;
     /// Whether `x` lies inside the explored workspace.
     fn contains(&self, x: &[f64]) -> bool;
+    /// How far `x` lies from the explored workspace's nearest prototype, task-space units
+    /// (infinite when the model is empty): the expected error grows with it outside.
+    fn distance(&self, x: &[f64]) -> f64 {
+        (0..self.len())
+            .map(|i| squared_distance(self.prototype(i), x))
+            .fold(f64::INFINITY, f64::min)
+            .sqrt()
+    }
     /// Checks that the model's parts fit together (e.g. after loading it from a file).
     fn check(&self) -> Result<()> {
         Ok(())
+    }
+    /// The radius γ within which an outcome counts as explored, where the model has one.
+    fn radius(&self) -> Option<f64> {
+        None
     }
 }
 
@@ -246,6 +258,16 @@ impl WorkspaceModel for Prototypes {
     }
     fn contains(&self, x: &[f64]) -> bool {
         x.len() == self.dim && self.within_radius(x)
+    }
+    fn radius(&self) -> Option<f64> {
+        Some(self.radius)
+    }
+    fn distance(&self, x: &[f64]) -> f64 {
+        if x.len() == self.dim {
+            self.nearest_distance(x)
+        } else {
+            f64::INFINITY
+        }
     }
     fn check(&self) -> Result<()> {
         check::at_least("workspace dimension", self.dim, 1)?;

@@ -6,10 +6,10 @@
 use super::coverage::WorkspaceCoverage;
 #[cfg(feature = "coverage")]
 use super::coverage::reach_coverage;
-use super::metrics::{error_stats, outcome_error};
+use super::metrics::{error_stats, outcome_error, rank_correlation};
 use crate::core::{
-    Control, EpisodeReport, Evaluation, EvaluationLog, Frequency, InverseModel, MetricKey,
-    Observer, Plant, Rollout, Rows, SetEvaluation, SkillBabbler, StopReason, Strategy,
+    Control, EpisodeReport, ErrorMap, Evaluation, EvaluationLog, Frequency, InverseModel,
+    MetricKey, Observer, Plant, Rollout, Rows, SetEvaluation, SkillBabbler, StopReason, Strategy,
     WorkspaceModel, predict_clipped,
 };
 use crate::error::{Result, check};
@@ -157,6 +157,19 @@ impl Evaluator {
         workspace: Option<&dyn WorkspaceModel>,
         episode: u64,
     ) -> Result<Evaluation> {
+        self.evaluate_with(model, workspace, None, episode)
+    }
+
+    /// [`Evaluator::evaluate`], and with the probes' `errors` and the workspace model, how
+    /// well the expected error ranks the targets of each set as their measured errors do
+    /// (`calibration`, Spearman's ρ).
+    pub fn evaluate_with<G: InverseModel + ?Sized>(
+        &self,
+        model: &G,
+        workspace: Option<&dyn WorkspaceModel>,
+        error_map: Option<&ErrorMap>,
+        episode: u64,
+    ) -> Result<Evaluation> {
         let plant = &*self.plant;
         let mut sets = Vec::with_capacity(self.sets.len());
         for s in &self.sets {
@@ -178,6 +191,15 @@ impl Evaluator {
                     }
                 })
                 .collect();
+            let calibration = match (error_map, workspace) {
+                (Some(map), Some(ws)) => s
+                    .targets
+                    .iter()
+                    .map(|x| map.expected_error(x, ws.distance(x)))
+                    .collect::<Option<Vec<f64>>>()
+                    .and_then(|expected| rank_correlation(&expected, &errors)),
+                _ => None,
+            };
             #[cfg(feature = "coverage")]
             let two_d =
                 s.targets.iter().all(|t| t.len() == 2) && s.spacing > 0.0 && s.point_dim.is_none();
@@ -200,6 +222,7 @@ impl Evaluator {
                     .flatten(),
                 #[cfg(not(feature = "coverage"))]
                 coverage: None,
+                calibration,
             });
         }
         let workspace_coverage = match (&self.workspace, workspace) {
@@ -258,7 +281,12 @@ impl<G: InverseModel, W: WorkspaceModel, S: Strategy> Observer<SkillBabbler<G, W
     fn start(&mut self, babbler: &SkillBabbler<G, W, S>) -> Result<()> {
         let e = babbler.episode();
         if self.history.latest().is_none_or(|h| h.episode < e) && (e == 0 || self.is_due(e)) {
-            let ev = self.evaluate(babbler.model(), Some(babbler.workspace()), e)?;
+            let ev = self.evaluate_with(
+                babbler.model(),
+                Some(babbler.workspace()),
+                babbler.current_error_map(),
+                e,
+            )?;
             self.history.push(ev);
         }
         Ok(())
@@ -269,20 +297,51 @@ impl<G: InverseModel, W: WorkspaceModel, S: Strategy> Observer<SkillBabbler<G, W
         babbler: &SkillBabbler<G, W, S>,
         report: &EpisodeReport,
     ) -> Result<Control> {
-        let ev = self.evaluate(babbler.model(), Some(babbler.workspace()), report.episode)?;
+        let ev = self.evaluate_with(
+            babbler.model(),
+            Some(babbler.workspace()),
+            babbler.current_error_map(),
+            report.episode,
+        )?;
         self.history.push(ev);
         Ok(Control::Continue)
     }
 
-    /// A run that ends by its budget or convergence between two due episodes evaluates its
-    /// final model too, so that the final evaluation is of the final model. A run stopped by
+    /// A run that ends by its budget, convergence or a plateau between two due episodes
+    /// evaluates its final model too, so that the final evaluation is of the final model (and
+    /// with the calibration the run measured as it ended). A run stopped by
     /// an observer (Ctrl-C) does not: its resume must equal a run never stopped, whose
     /// evaluations fall on the due episodes only.
     fn finish(&mut self, babbler: &SkillBabbler<G, W, S>, reason: StopReason) -> Result<()> {
         let e = babbler.episode();
-        let stale = self.history.latest().is_none_or(|h| h.episode < e);
-        if stale && matches!(reason, StopReason::Budget | StopReason::Converged) {
-            let ev = self.evaluate(babbler.model(), Some(babbler.workspace()), e)?;
+        let latest = self.history.latest();
+        let stale = latest.as_ref().is_none_or(|h| h.episode < e);
+        let ended = matches!(
+            reason,
+            StopReason::Budget | StopReason::Converged | StopReason::Plateau
+        );
+        // The run measured its skill as it ended (after the last evaluation): the final
+        // evaluation is made again with its calibration; the errors are the same.
+        let uncalibrated = babbler.current_error_map().is_some()
+            && latest
+                .as_ref()
+                .is_some_and(|h| h.sets.iter().all(|s| s.calibration.is_none()));
+        if ended && !stale && uncalibrated {
+            let ev = self.evaluate_with(
+                babbler.model(),
+                Some(babbler.workspace()),
+                babbler.current_error_map(),
+                e,
+            )?;
+            self.history.replace_latest(ev);
+        }
+        if stale && ended {
+            let ev = self.evaluate_with(
+                babbler.model(),
+                Some(babbler.workspace()),
+                babbler.current_error_map(),
+                e,
+            )?;
             self.history.push(ev);
         }
         Ok(())

@@ -118,42 +118,68 @@ pub fn execute<P: Plant + ?Sized, G: InverseModel + ?Sized>(
     plant.rollout(action)
 }
 
-/// The distance between an outcome and its target: `|x − f(g(x))|` (8), or with `point_dim`
-/// the mean over the points of that dimension that the vectors concatenate (the via-point
-/// error (16), averaged over the via points). Non-finite gives `f64::INFINITY`, never NaN.
-///
-/// Panics if the lengths differ or are not a multiple of `point_dim` (a bug of the caller).
-pub fn outcome_error(outcome: &[f64], target: &[f64], point_dim: Option<usize>) -> f64 {
-    assert_eq!(
-        outcome.len(),
-        target.len(),
-        "reaching error: outcome and target dimensions differ"
-    );
-    let d = point_dim.unwrap_or(target.len()).max(1);
-    assert_eq!(
-        target.len() % d,
-        0,
-        "reaching error: target is not made of whole points"
-    );
-    let points = target.len() / d;
-    let e = outcome
-        .chunks_exact(d)
-        .zip(target.chunks_exact(d))
-        .map(|(o, x)| {
-            o.iter()
-                .zip(x)
-                .map(|(a, b)| (a - b) * (a - b))
-                .sum::<f64>()
-                .sqrt()
-        })
-        .sum::<f64>()
-        / points as f64;
-    if e.is_nan() { f64::INFINITY } else { e }
+pub use crate::core::outcome_error;
+
+/// Spearman's rank correlation ρ of `a` and `b` (same length): the Pearson correlation of
+/// their ranks, tied values sharing their mean rank; infinities rank last. `None` for fewer
+/// than 3 pairs, a NaN, or when either side has one value only (no ranking to compare).
+pub fn rank_correlation(a: &[f64], b: &[f64]) -> Option<f64> {
+    if a.len() != b.len() || a.len() < 3 || a.iter().chain(b).any(|v| v.is_nan()) {
+        return None;
+    }
+    let (ra, rb) = (ranks(a), ranks(b));
+    let mean = (a.len() as f64 - 1.0) / 2.0;
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for (x, y) in ra.iter().zip(&rb) {
+        let (dx, dy) = (x - mean, y - mean);
+        sab += dx * dy;
+        saa += dx * dx;
+        sbb += dy * dy;
+    }
+    (saa > 0.0 && sbb > 0.0).then(|| (sab / (saa * sbb).sqrt()).clamp(-1.0, 1.0))
+}
+
+/// The ranks 0..n of `v` (no NaN), ties sharing their mean rank.
+fn ranks(v: &[f64]) -> Vec<f64> {
+    let mut order: Vec<usize> = (0..v.len()).collect();
+    order.sort_by(|&i, &j| v[i].total_cmp(&v[j]));
+    let mut out = vec![0.0; v.len()];
+    let mut start = 0;
+    while start < order.len() {
+        let mut end = start + 1;
+        while end < order.len() && v[order[end]] == v[order[start]] {
+            end += 1;
+        }
+        let rank = (start + end - 1) as f64 / 2.0;
+        for &i in &order[start..end] {
+            out[i] = rank;
+        }
+        start = end;
+    }
+    out
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rank_correlation_of_monotonic_reversed_tied_and_flat_data() {
+        let a = [0.1, 0.5, 0.2, 3.0, f64::INFINITY];
+        let up: Vec<f64> = a.iter().map(|v| v * 2.0 + 1.0).collect();
+        assert_eq!(rank_correlation(&a, &up), Some(1.0));
+        let down: Vec<f64> = a.iter().map(|v| -v).collect();
+        assert_eq!(rank_correlation(&a, &down), Some(-1.0));
+        // Ties share their mean rank: ranks (0.5, 0.5, 2) against (0, 1, 2).
+        let r = rank_correlation(&[1.0, 1.0, 2.0], &[1.0, 2.0, 3.0]).unwrap();
+        assert!((r - 0.866_025_403_784_438_6).abs() < 1e-12, "{r}");
+        assert_eq!(rank_correlation(&[1.0, 1.0, 1.0], &[1.0, 2.0, 3.0]), None);
+        assert_eq!(rank_correlation(&[1.0, 2.0], &[1.0, 2.0]), None);
+        assert_eq!(
+            rank_correlation(&[1.0, f64::NAN, 2.0], &[1.0, 2.0, 3.0]),
+            None
+        );
+    }
     use crate::core::{ActionBounds, Rollout, Samples};
 
     /// `x = y` for two dimensions, optionally within a box; NaN when `y[0]` is exactly 7.

@@ -180,6 +180,11 @@ pub struct CellResult {
     /// The final coverage of the primary test set (2-D tasks), or else of the workspace
     /// model, over the trials, where measured.
     pub coverage: Option<Spread>,
+    /// How well the skill's expected error ranks the primary test set's targets as their
+    /// measured errors do (Spearman's ρ of the final evaluation), over the trials that
+    /// measured it (none without probes).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<Spread>,
     /// Algorithm time per rollout (the babbler's, the plant's excluded), µs, median over the
     /// trials that did not fail (`None` if all did).
     pub algorithm_us_per_rollout: Option<f64>,
@@ -679,6 +684,14 @@ fn measure(g: &TrialsPlan, t: &PlannedTask) -> Result<(CellResult, String)> {
         .collect::<Option<Vec<f64>>>()
         .filter(|_| finals.iter().any(Option::is_some))
         .map(|c| Spread::of(&c));
+    // The calibration is measured as a run ends, so the summaries hold it, not the log.
+    let calibration = {
+        let v: Vec<f64> = summaries
+            .iter()
+            .filter_map(|s| s.final_evaluation.as_ref()?.sets.first()?.calibration)
+            .collect();
+        (!v.is_empty()).then(|| Spread::of(&v))
+    };
     let per_rollout = |f: &dyn Fn(&Summary) -> f64| {
         let mut v: Vec<f64> = summaries
             .iter()
@@ -737,6 +750,7 @@ fn measure(g: &TrialsPlan, t: &PlannedTask) -> Result<(CellResult, String)> {
             final_mean: stat(&|s| s.mean),
             final_p90: stat(&|s| s.p90.unwrap_or(f64::NAN)),
             coverage,
+            calibration,
             algorithm_us_per_rollout: per_rollout(&|s| s.algorithm_seconds - s.plant_seconds),
             plant_us_per_rollout: per_rollout(&|s| s.plant_seconds),
             curve,
@@ -913,6 +927,47 @@ fn against_default(b: &Benchmark) -> String {
     md
 }
 
+/// How the expected error ranks the targets: the cells at or above ρ = 0.7 and the lowest.
+fn calibration_summary(b: &Benchmark) -> String {
+    let mut rows: Vec<(f64, String)> = Vec::new();
+    let mut unmeasured = 0;
+    for t in &b.tasks {
+        for c in &t.cells {
+            match c.result.as_ref().map(|r| r.calibration) {
+                Some(Some(rho)) => rows.push((
+                    rho.median,
+                    format!("`{}` {}/{}", t.id, c.strategy, c.learner),
+                )),
+                Some(None) => unmeasured += 1,
+                None => {}
+            }
+        }
+    }
+    if rows.is_empty() {
+        return String::new();
+    }
+    rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let good = rows.iter().filter(|r| r.0 >= 0.7).count();
+    let mut md = format!(
+        "## Expected error
+
+         Spearman's ρ between the skill's expected error and the measured error over the          primary test set's targets, at the end (median over the trials): ≥ 0.7 in {good} of          {} cells{}. The lowest:
+
+",
+        rows.len(),
+        if unmeasured > 0 {
+            format!(" ({unmeasured} measured none)")
+        } else {
+            String::new()
+        }
+    );
+    for (rho, name) in rows.iter().take(5) {
+        let _ = writeln!(md, "- {name}: ρ = {rho:.2}");
+    }
+    md.push('\n');
+    md
+}
+
 /// The benchmark as Markdown: the verdicts, a summary matrix and a table per task.
 pub fn markdown(b: &Benchmark) -> String {
     let mut md = String::new();
@@ -995,6 +1050,7 @@ pub fn markdown(b: &Benchmark) -> String {
     }
     md.push('\n');
     md.push_str(&against_default(b));
+    md.push_str(&calibration_summary(b));
     md.push_str("## Per task\n\n");
     for t in &b.tasks {
         let (c0, c1) = (
@@ -1005,8 +1061,8 @@ pub fn markdown(b: &Benchmark) -> String {
         let _ = writeln!(
             md,
             "### `{}`\n\nTask `{}`{}; test set `{}`. {}\n\n\
-             | strategy | learner | to {c0} | to {c1} | final median | best seen | mean | p90 | coverage | µs / rollout |\n\
-             | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+             | strategy | learner | to {c0} | to {c1} | final median | best seen | mean | p90 | coverage | expected-error ρ | µs / rollout |\n\
+             | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
             t.id,
             t.experiment,
             if settings.is_empty() {
@@ -1021,7 +1077,7 @@ pub fn markdown(b: &Benchmark) -> String {
             let Some(r) = &c.result else {
                 let _ = writeln!(
                     md,
-                    "| {} | {} | n/a: {} | | | | | | | |",
+                    "| {} | {} | n/a: {} | | | | | | | | |",
                     c.strategy,
                     c.learner,
                     c.inapplicable.as_deref().unwrap_or("")
@@ -1042,7 +1098,7 @@ pub fn markdown(b: &Benchmark) -> String {
             };
             let _ = writeln!(
                 md,
-                "| {}{failed} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                "| {}{failed} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 c.strategy,
                 c.learner,
                 to(0),
@@ -1052,6 +1108,8 @@ pub fn markdown(b: &Benchmark) -> String {
                 e(&r.final_mean),
                 e(&r.final_p90),
                 r.coverage
+                    .map_or("–".into(), |c| format!("{:.2}", c.median)),
+                r.calibration
                     .map_or("–".into(), |c| format!("{:.2}", c.median)),
                 r.algorithm_us_per_rollout
                     .map_or("–".into(), |v| format!("{v:.1}"))

@@ -3,7 +3,7 @@
 //! Every default is the paper's value, with its source beside it; where the paper is silent,
 //! the choice is explained in `docs/design.md`.
 
-use crate::core::{Check, Valid};
+use crate::core::{BabblingParams, Check, Valid};
 use crate::error::{Error, Result};
 use crate::learners::{AnyLearner, ElmParams, HybridParams, InputScaling, LearnerKind, LlmParams};
 use crate::strategies::{
@@ -61,6 +61,11 @@ pub struct Config {
     pub eval_every: u64,
     /// Run the rollouts of an episode in parallel.
     pub parallel: bool,
+    /// Probes per prototype when the run ends: rollouts of the noise-free action at the
+    /// prototypes and near them, whose errors give the skill's expected error
+    /// (`docs/design.md` §6b; 0 to 100; 3; 0: none). Nothing is learned from them.
+    #[serde(default = "default_probes", skip_serializing_if = "is_default_probes")]
+    pub probes: usize,
     /// Also weigh rollouts by goal babbling's direction criterion (Rolf et al. 2010; not in the
     /// skill-babbling paper): a rollout whose outcome moved away from its target's direction
     /// counts less.
@@ -125,6 +130,14 @@ fn is_default<T: Default + PartialEq>(value: &T) -> bool {
     *value == T::default()
 }
 
+fn default_probes() -> usize {
+    BabblingParams::new(1, 1.0).probes
+}
+
+fn is_default_probes(value: &usize) -> bool {
+    *value == default_probes()
+}
+
 fn default_idle_limit() -> u64 {
     200
 }
@@ -159,6 +172,7 @@ impl Config {
             sigma_act: run.sigma_act,
             eval_every: run.eval_every,
             parallel: run.parallel,
+            probes: default_probes(),
             direction: run.direction,
             checkpoint_every: run.checkpoint_every,
             checkpoint_seconds: default_checkpoint_seconds(),
@@ -337,13 +351,11 @@ impl Check for Config {
             Ok(())
         }
         at_least_one("episodes", self.episodes)?;
-        if !(1..=crate::core::MAX_ROLLOUTS).contains(&self.rollouts) {
-            return Err(Error::setting(
-                "rollouts",
-                self.rollouts,
-                format!("an integer in [1, {}]", crate::core::MAX_ROLLOUTS),
-            ));
-        }
+        // The loop's own checks of `rollouts` and `probes` (σ_tsk is checked once resolved),
+        // here so that a bad value is refused before a run folder is made.
+        BabblingParams::new(self.rollouts, 1.0)
+            .probes(self.probes)
+            .check_ref()?;
         at_least_one("eval_every", self.eval_every)?;
         at_least_one("checkpoint_every", self.checkpoint_every)?;
         at_least_one("idle_limit", self.idle_limit)?;

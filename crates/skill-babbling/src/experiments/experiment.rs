@@ -34,6 +34,8 @@ pub struct Experiment {
     strategy: AnyStrategy,
     params: Valid<BabblingParams>,
     baseline: Option<Arc<dyn InverseModel>>,
+    /// The test sets' point dimension, for the probes' errors.
+    point_dim: Option<usize>,
 }
 
 impl std::fmt::Debug for Experiment {
@@ -83,7 +85,9 @@ impl Experiment {
         let strategy = c.strategy()?;
         let params = BabblingParams::new(c.rollouts, c.sigma_task())
             .parallel(c.parallel)
+            .probes(c.probes)
             .check()?;
+        let point_dim = c.task()?.point_dim(&c.task)?;
         Ok(Experiment {
             evaluation_plant: evaluation_plant.unwrap_or_else(|| plant.clone()),
             plant,
@@ -97,6 +101,7 @@ impl Experiment {
             strategy,
             params,
             baseline,
+            point_dim,
             config,
         })
     }
@@ -179,6 +184,7 @@ impl Experiment {
                 .map(|c| Box::new(c.clone()) as Box<dyn Criterion>),
         )
         .seed(seed)
+        .point_dim(self.point_dim)
         .strategy(self.strategy.clone())
         .start_on(&*self.plant, self.initial_action.clone())
     }
@@ -204,9 +210,10 @@ impl Experiment {
 
     /// Evaluates `babbler` now, as the runs do.
     pub fn evaluate(&self, babbler: &Babbler) -> Result<Evaluation> {
-        self.evaluator()?.evaluate(
+        self.evaluator()?.evaluate_with(
             babbler.model(),
             Some(babbler.workspace()),
+            babbler.current_error_map(),
             babbler.episode(),
         )
     }

@@ -387,9 +387,15 @@ pub fn run_with<S: RunSettings>(
     let skill_path = out.join("skill.json");
     let skill_episode = match best.best {
         Some((episode, _)) if schedule.keep_best && best_path.exists() => {
-            let bytes =
-                std::fs::read(&best_path).map_err(|e| Error::io("cannot read", &best_path, e))?;
-            write_atomic(&skill_path, &bytes)?;
+            // The best skill was saved before the run measured anything: measure it now (the
+            // final one's measurement where it is the final model).
+            let mut skill = Skill::load(&best_path)?;
+            if episode == babbler.episode() {
+                skill.errors = babbler.current_error_map().cloned();
+            } else if babbler.params().probes > 0 {
+                skill.calibrate(&*plant, babbler.params().probes, babbler.params().parallel)?;
+            }
+            skill.save(&skill_path)?;
             episode
         }
         _ => {
@@ -492,7 +498,7 @@ impl<S: RunSettings> Observer<Babbler> for BestKeeper<'_, S> {
         self.update(babbler)?;
         if self.plateau.is_some_and(|p| self.since_best >= p) {
             self.plateaued = true;
-            return Ok(Control::Stop);
+            return Ok(Control::Plateau);
         }
         Ok(Control::Continue)
     }

@@ -8,7 +8,10 @@ use super::config::Config;
 use super::experiment::plant_of;
 use super::files::{read_json, write_json};
 use crate::core::predict_clipped;
-use crate::core::{ActionBounds, InverseModel, Plant, Prototypes, Rows, WorkspaceModel};
+use crate::core::{
+    ActionBounds, ErrorMap, InverseModel, Plant, Prototypes, Rows, WorkspaceModel,
+    calibration_targets,
+};
 use crate::core::{SkillBabbler, Strategy};
 use crate::error::{Error, Result};
 use crate::evaluation::metrics::{execute, outcome_error};
@@ -89,6 +92,10 @@ pub struct Skill {
     pub model: AnyModel,
     /// The explored workspace.
     pub workspace: Prototypes,
+    /// The errors the probes measured, for [`Skill::expected_error`] (absent in files of runs
+    /// without probes, and in files written before them).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub errors: Option<ErrorMap>,
 }
 
 /// The answer to one query.
@@ -107,6 +114,9 @@ pub struct Answer {
     pub inside_workspace: bool,
     /// Distance from the target to the nearest prototype.
     pub nearest_prototype: f64,
+    /// The error expected at the target ([`Skill::expected_error`]); `None` for a skill
+    /// learned without probes.
+    pub expected_error: Option<f64>,
     /// Radius γ of the workspace model's spheres.
     pub gamma: f64,
     /// Whether the motion kept the plant's constraints (bin picking: no collision and inside the
@@ -124,6 +134,7 @@ impl Skill {
             babbler: None,
             model,
             workspace,
+            errors: None,
         }
     }
 
@@ -165,6 +176,8 @@ impl Skill {
             babbler: Some(BabblerSettings::of(babbler, &model)),
             model,
             workspace: babbler.workspace().clone(),
+            // A measurement of an earlier model says nothing sure about this one.
+            errors: babbler.current_error_map().cloned(),
         }
     }
 
@@ -238,6 +251,14 @@ impl Skill {
         let corrupt = |e: Error| Error::file(&path, "skill file", format!("it is corrupt: {e}"));
         skill.model.check().map_err(corrupt)?;
         skill.workspace.check().map_err(corrupt)?;
+        if let Some(errors) = &skill.errors {
+            errors.check().map_err(corrupt)?;
+            if errors.dim() != skill.workspace.dim() || errors.is_empty() {
+                return Err(corrupt(Error::IncompatibleState(
+                    "its error map does not fit its workspace".into(),
+                )));
+            }
+        }
         if skill.workspace.is_empty() {
             return Err(corrupt(Error::IncompatibleState(
                 "its workspace model holds no prototype".into(),
@@ -286,6 +307,59 @@ impl Skill {
         Ok(targets.iter().map(|x| self.workspace.contains(x)).collect())
     }
 
+    /// The error expected when the skill is asked for each row of `targets` (K × M),
+    /// task-space units (length K): measured nearby by the run's probes, plus how far the
+    /// target lies beyond the explored workspace ([`ErrorMap::expected_error`]). An error
+    /// for a skill learned without probes.
+    pub fn expected_error(&self, targets: &Rows) -> Result<Vec<f64>> {
+        if targets.cols() != self.workspace.dim() {
+            return Err(Error::dimension(
+                "targets (columns)",
+                self.workspace.dim(),
+                targets.cols(),
+            ));
+        }
+        crate::error::check::finite("targets", targets.as_slice())?;
+        if self.errors.is_none() {
+            return Err(Error::Config(
+                "this skill has no expected error: it was learned without probes (`probe = \
+                 false`, or a file written before probes); babble again with probes on"
+                    .into(),
+            ));
+        }
+        Ok(targets
+            .iter()
+            .map(|x| self.expected_one(x).unwrap_or(f64::INFINITY))
+            .collect())
+    }
+
+    /// Measures the skill on `plant` as a run does when it ends: `probes` probes per
+    /// prototype (at least one), the actions clipped to the skill's bounds, executed in one
+    /// batch (on rayon's pool with `parallel`); replaces the measured errors.
+    pub fn calibrate(&mut self, plant: &dyn Plant, probes: usize, parallel: bool) -> Result<()> {
+        let gamma = self.workspace.radius();
+        let targets = calibration_targets(&self.workspace, gamma, probes.max(1));
+        let actions = self.predict(&targets)?;
+        let rollouts = plant.rollout_batch(actions.as_slice(), parallel)?;
+        let point_dim = match &self.settings {
+            Some(_) => self.point_dim()?,
+            None => None,
+        };
+        let mut errors = ErrorMap::new(self.workspace.dim(), gamma, point_dim)?;
+        let episode = self.babbler.as_ref().map_or(0, |b| b.episodes);
+        for (x, r) in targets.iter().zip(&rollouts) {
+            errors.push(x, &r.outcome, episode);
+        }
+        self.errors = (!errors.is_empty()).then_some(errors);
+        Ok(())
+    }
+
+    fn expected_one(&self, x: &[f64]) -> Option<f64> {
+        self.errors
+            .as_ref()?
+            .expected_error(x, self.workspace.nearest_distance(x))
+    }
+
     /// Asks the skill for `target`: the action, what it reaches, and whether the target was explored.
     pub fn query(&self, target: &[f64]) -> Result<Answer> {
         let m = self.model.input_dim();
@@ -326,6 +400,7 @@ impl Skill {
             error,
             inside_workspace: self.workspace.contains(target),
             nearest_prototype: self.workspace.nearest_distance(target),
+            expected_error: self.expected_one(target),
             gamma: self.workspace.radius(),
             feasible,
         })
