@@ -57,6 +57,17 @@ pub fn print_summary(summary: &Summary, out: &Path) {
             format!("at episode {}: ", ev.episode)
         };
         print_sets(&at, ev);
+        let rho: Vec<String> = ev
+            .sets
+            .iter()
+            .filter_map(|s| Some(format!("{} {:.2}", s.name, s.calibration?)))
+            .collect();
+        if !rho.is_empty() {
+            println!(
+                "  expected error ranks the targets as measured: Spearman's ρ {}",
+                rho.join(", ")
+            );
+        }
     }
     if let (Some(best), Some(last)) = (&summary.best_evaluation, &summary.final_evaluation) {
         // Said only where it is news: the best was earlier than the last evaluation.
