@@ -68,8 +68,8 @@ struct Settings {
     /// Seed of the run's random stream (for trials: of the first trial).
     #[arg(long, allow_negative_numbers = true)]
     seed: Option<u64>,
-    /// Inverse-model learner: hybrid (the default), elm (the paper's) or llm (trials: a
-    /// comma-separated list, e.g. elm,llm,hybrid).
+    /// Inverse-model learner: hybrid (the default; the via points' is elm), elm (the paper's)
+    /// or llm (trials: a comma-separated list, e.g. elm,llm,hybrid).
     #[arg(long, value_delimiter = ',')]
     learner: Vec<Learner>,
     /// Exploration strategy: skill-babbling (the paper's, the default) or one of the field's
@@ -208,7 +208,8 @@ enum Command {
         /// Strategies, comma-separated [default: all].
         #[arg(long, value_delimiter = ',', value_parser = strategy_name())]
         strategy: Vec<String>,
-        /// Learners, comma-separated [default: each task's preset learner, the hybrid].
+        /// Learners, comma-separated [default: each task's preset learner: the hybrid, the ELM
+        /// for the via points].
         #[arg(long, value_delimiter = ',')]
         learner: Vec<Learner>,
         /// The suite's tasks by id, comma-separated [default: all; see --list].

@@ -75,6 +75,35 @@ impl Monitor for StopAfter {
     }
 }
 
+/// A trial stopped right after its last episode has not measured its skill yet: a resume must
+/// run it to its end (the calibration), not take it as finished.
+#[test]
+fn a_trial_stopped_after_its_last_episode_is_measured_on_resume() {
+    let o = BenchmarkOptions {
+        strategies: vec![StrategyKind::SkillBabbling],
+        tasks: vec!["via-points".into()],
+        ..options()
+    };
+    let whole = folder("last-whole");
+    let b = run_benchmark(
+        &BenchmarkPlan::new(&o, &whole).unwrap(),
+        &opts(&whole, 1, false, None),
+    )
+    .unwrap();
+    let cell = b.tasks[0].cells[0].result.as_ref().unwrap();
+    assert!(cell.calibration.is_some(), "no expected error measured");
+    // One thread: the first trial's last episode is episode budget / R.
+    let plan = BenchmarkPlan::new(&o, &folder("last-cut")).unwrap();
+    let last = 200 / plan.tasks[0].rollouts_per_episode as u64;
+    let stop = Arc::new(StopAfter {
+        after: last,
+        seen: AtomicU64::new(0),
+    });
+    assert!(run_benchmark(&plan, &opts(&plan.out, 1, false, Some(stop))).is_err());
+    let resumed = run_benchmark(&plan, &opts(&plan.out, 1, true, None)).unwrap();
+    assert_eq!(numbers(&resumed), numbers(&b));
+}
+
 #[test]
 fn a_small_benchmark_measures_every_cell_and_resumes_exactly_on_any_number_of_threads() {
     let out = folder("whole");
@@ -136,6 +165,13 @@ fn a_small_benchmark_measures_every_cell_and_resumes_exactly_on_any_number_of_th
     let md = std::fs::read_to_string(out.join("benchmark.md")).unwrap();
     assert!(
         md.contains("| `arm7-paper-clean-around` |") && md.contains("n/a"),
+        "{md}"
+    );
+    // Each task ran its preset's learner (the via points' is the ELM): a column per strategy,
+    // the via points' cells naming theirs.
+    assert!(
+        md.contains("| task | skill-babbling | motor-babbling | goal-babbling |")
+            && md.contains("cm (elm) |"),
         "{md}"
     );
     let trial = out.join("arm7-paper-clean-around/skill-babbling/hybrid/trial-01");

@@ -353,7 +353,7 @@ impl<L: Learner, W: WorkspaceModel, S: Strategy> SkillBabblerBuilder<L, W, S> {
         })?;
         // The workspace model's radius, or where it has none, σ_tsk = 0.75 γ (Sect. 4).
         let gamma = workspace.radius().unwrap_or(params.sigma_task / 0.75);
-        let errors = ErrorMap::new(m, gamma, self.point_dim)?;
+        let errors = ErrorMap::new(m, gamma, self.point_dim)?.with_neighbours(params.probes);
         let mut rng = BabbleRng::seed_from_u64(self.seed);
         let demo = Demonstration::new(y_ini, x_ini);
         let model = self.learner.init(&demo, &mut rng)?;

@@ -2,18 +2,19 @@
 //!
 //! The workspace model says whether a target was explored, not how well the skill reaches
 //! it (on a redundant arm it reports nearly every target while a quarter of them are more than
-//! a centimetre off). The map holds what was measured: each episode of
-//! [`SkillBabbler::step`](super::SkillBabbler::step) executes one *probe* besides the R
-//! exploratory rollouts, the noise-free action `g(x*)` at a target `x*` near a prototype drawn
-//! uniformly, and records the error it reached. Probes are measurements only: no strategy
-//! sees them and nothing is learned from them, so a run with probes learns exactly the skill
-//! of a run without. Why this rather than the exploratory rollouts' own errors, or a forward
-//! model: `docs/design.md` §6b.
+//! a centimetre off). The map holds what was measured: when a run ends,
+//! [`SkillBabbler::calibrate`](super::SkillBabbler::calibrate) executes *probes*, the
+//! noise-free action `g(x*)` at targets `x*` at and around every prototype, and records the
+//! error each reached. Probes are measurements only: nothing is learned from them, so a run
+//! with probes learns exactly the skill of a run without. Why this rather than the
+//! exploratory rollouts' own errors, or a forward model: `docs/design.md` §6b.
 
 use crate::error::{Error, Result, check};
 use serde::{Deserialize, Serialize};
 
-/// How many measured neighbours an expected error interpolates.
+/// How many measured neighbours an expected error interpolates at least; a map of more
+/// probes per prototype interpolates as many as there are per prototype, so that noisy
+/// measurements average over the same neighbourhood.
 pub const NEIGHBOURS: usize = 8;
 
 /// Measured errors of the skill at targets, and the expected error anywhere from them.
@@ -35,6 +36,10 @@ pub struct ErrorMap {
     errors: Vec<f64>,
     /// The episode after which each was measured (length K).
     episodes: Vec<u64>,
+    /// What each reached minus its target, K × dim, task-space units.
+    residuals: Vec<f64>,
+    /// How many nearest measurements an expected error interpolates.
+    neighbours: usize,
 }
 
 impl ErrorMap {
@@ -59,7 +64,20 @@ impl ErrorMap {
             targets: Vec::new(),
             errors: Vec::new(),
             episodes: Vec::new(),
+            residuals: Vec::new(),
+            neighbours: NEIGHBOURS,
         })
+    }
+
+    /// The same map interpolating the `k` nearest measurements (at least [`NEIGHBOURS`]).
+    pub fn with_neighbours(mut self, k: usize) -> ErrorMap {
+        self.neighbours = k.max(NEIGHBOURS);
+        self
+    }
+
+    /// How many nearest measurements an expected error interpolates.
+    pub fn neighbours(&self) -> usize {
+        self.neighbours
     }
 
     /// Dimension of task space.
@@ -110,6 +128,7 @@ impl ErrorMap {
             targets: Vec::new(),
             errors: Vec::new(),
             episodes: Vec::new(),
+            residuals: Vec::new(),
             ..self.clone()
         }
     }
@@ -122,6 +141,8 @@ impl ErrorMap {
         self.targets.extend_from_slice(target);
         self.errors.push(e);
         self.episodes.push(episode);
+        self.residuals
+            .extend(outcome.iter().zip(target).map(|(o, t)| o - t));
         Some(e)
     }
 
@@ -149,11 +170,19 @@ impl ErrorMap {
                 self.targets[i * self.dim..(i + 1) * self.dim].copy_from_slice(target);
                 self.errors[i] = e;
                 self.episodes[i] = episode;
+                for (r, (o, t)) in self.residuals[i * self.dim..(i + 1) * self.dim]
+                    .iter_mut()
+                    .zip(outcome.iter().zip(target))
+                {
+                    *r = o - t;
+                }
             }
             None => {
                 self.targets.extend_from_slice(target);
                 self.errors.push(e);
                 self.episodes.push(episode);
+                self.residuals
+                    .extend(outcome.iter().zip(target).map(|(o, t)| o - t));
             }
         }
         Some(e)
@@ -170,44 +199,75 @@ impl ErrorMap {
 
     /// The error expected when the skill is asked for `x` (length dim), task-space units,
     /// where `distance` is how far `x` lies from the explored workspace (the nearest
-    /// prototype): the errors measured at the [`NEIGHBOURS`] nearest probes, weighted by
-    /// inverse distance (`1 / (d + γ/10)`), plus how far `x` lies beyond the workspace's
-    /// spheres (per point where the outcome stacks points). `None` before any measurement.
+    /// prototype): over the [`ErrorMap::neighbours`] nearest probes, weighted by inverse
+    /// distance (`1 / (d + γ/10)`), the mean of the mean error and of the mean residual's
+    /// error, plus how far `x` lies beyond the workspace's spheres (per point where the
+    /// outcome stacks points). `None` before any measurement.
     pub fn expected_error(&self, x: &[f64], distance: f64) -> Option<f64> {
         if self.is_empty() || x.len() != self.dim {
             return None;
         }
-        // The K smallest distances by partial selection: K is 8, the map hundreds to
+        // The K smallest distances by partial selection: K is 8 to 100, the map hundreds to
         // thousands long.
-        let mut near: Vec<(f64, f64)> = self
+        let mut near: Vec<(f64, usize)> = self
             .targets
             .chunks_exact(self.dim)
-            .zip(&self.errors)
-            .map(|(t, &e)| (squared_distance(t, x), e))
+            .enumerate()
+            .map(|(i, t)| (squared_distance(t, x), i))
             .collect();
-        let k = NEIGHBOURS.min(near.len());
+        let k = self.neighbours.clamp(1, near.len());
         if near.len() > k {
             near.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0));
             near.truncate(k);
         }
         let soft = self.gamma / 10.0;
-        let (num, den) = near.iter().fold((0.0, 0.0), |(num, den), &(d2, e)| {
-            let w = 1.0 / (d2.sqrt() + soft);
-            (num + w * e, den + w)
-        });
+        let weights: Vec<f64> = near
+            .iter()
+            .map(|&(d2, _)| 1.0 / (d2.sqrt() + soft))
+            .collect();
+        let total: f64 = weights.iter().sum();
+        // The mean of the errors keeps model errors that point different ways among the
+        // neighbours (where the inverse switches branch) but also the outcome noise's spread;
+        // the error of the mean residual cancels zero-mean noise but also those. Their average
+        // ranked the benchmark's targets best of the two and of either alone (docs/design.md
+        // §6b).
+        let mean_error = near
+            .iter()
+            .zip(&weights)
+            .map(|(&(_, i), w)| w * self.errors[i])
+            .sum::<f64>()
+            / total;
+        let mut mean_residual = vec![0.0; self.dim];
+        for (&(_, i), w) in near.iter().zip(&weights) {
+            let r = &self.residuals[i * self.dim..(i + 1) * self.dim];
+            for (m, v) in mean_residual.iter_mut().zip(r) {
+                *m += w * v / total;
+            }
+        }
+        let zero = vec![0.0; self.dim];
+        let residual_error = self.error(&mean_residual, &zero);
         let points = self.point_dim.map_or(1, |d| self.dim / d) as f64;
         let beyond = (distance - self.gamma).max(0.0) / points.sqrt();
-        let expected = num / den + beyond;
+        let expected = 0.5 * (mean_error + residual_error) + beyond;
         expected.is_finite().then_some(expected)
     }
 
     /// Checks that the parts fit together (after loading the map from a file).
     pub fn check(&self) -> Result<()> {
         let k = self.errors.len();
-        if self.targets.len() != k * self.dim || self.episodes.len() != k {
+        if self.targets.len() != k * self.dim
+            || self.residuals.len() != k * self.dim
+            || self.episodes.len() != k
+        {
             return Err(Error::IncompatibleState(
-                "the error map's targets, errors and episodes differ in number".into(),
+                "the error map's targets, residuals, errors and episodes differ in number".into(),
             ));
+        }
+        if self.neighbours < NEIGHBOURS {
+            return Err(Error::IncompatibleState(format!(
+                "the error map interpolates {} neighbours, fewer than {NEIGHBOURS}",
+                self.neighbours
+            )));
         }
         if !self.gamma.is_finite() || self.gamma <= 0.0 {
             return Err(Error::IncompatibleState(
@@ -218,6 +278,7 @@ impl ErrorMap {
             .targets
             .iter()
             .chain(&self.errors)
+            .chain(&self.residuals)
             .any(|v| !v.is_finite())
             || self.errors.iter().any(|&e| e < 0.0)
         {
@@ -300,6 +361,41 @@ mod tests {
         // Per point, a distance d beyond γ in the stacked space is d/√2 per point.
         let x = map.expected_error(&[0.0; 4], 0.1 + 2f64.sqrt()).unwrap();
         assert!((x - 1.2).abs() < 1e-9, "{x}");
+    }
+
+    #[test]
+    fn noise_averages_out_over_as_many_neighbours_as_probes() {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, Normal};
+        // Around (0, 0) the skill is exact, around (1, 0) 1 cm off; every measurement carries
+        // 2 cm of noise per coordinate, as on the benchmark's noisy arms.
+        let noise = Normal::new(0.0, 0.02).unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut map = ErrorMap::new(2, 0.1, None).unwrap().with_neighbours(100);
+        assert_eq!(map.neighbours(), 100);
+        for (centre, bias) in [(0.0, 0.0), (1.0, 0.01)] {
+            for i in 0..100 {
+                let t = [centre + 0.001 * i as f64, 0.0];
+                let o = [
+                    t[0] + bias + noise.sample(&mut rng),
+                    t[1] + noise.sample(&mut rng),
+                ];
+                map.push(&t, &o, 1);
+            }
+        }
+        let exact = map.expected_error(&[0.05, 0.0], 0.0).unwrap();
+        let off = map.expected_error(&[1.05, 0.0], 0.0).unwrap();
+        // The mean error alone tells them apart by about 1.5 mm (2.5 cm of noise against
+        // 2.65 cm); the mean residual cancels most of the noise and adds about half the
+        // centimetre.
+        assert!(off - exact > 0.003, "{exact} {off}");
+        assert_eq!(
+            ErrorMap::new(2, 0.1, None)
+                .unwrap()
+                .with_neighbours(2)
+                .neighbours(),
+            NEIGHBOURS
+        );
     }
 
     #[test]

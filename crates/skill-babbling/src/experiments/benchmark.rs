@@ -8,7 +8,7 @@
 //! `trials`; [`BenchmarkPlan::finish`] reads the trials' logs into `benchmark.json` and a
 //! Markdown table (the command line adds the HTML page with the learning curves).
 
-use super::config::Config;
+use super::config::{Config, default_probes};
 use super::files::{claim, read_json, write_atomic, write_json};
 use super::run::Summary;
 use super::trials::{self, PlannedRun, Spread, TrialsOptions, TrialsPlan};
@@ -88,6 +88,9 @@ pub struct PlannedTask {
     pub experiment: String,
     /// The task settings the suite fixes, as TOML text.
     pub settings: String,
+    /// Calibration probes per prototype.
+    #[serde(default = "default_probes")]
+    pub probes: usize,
     /// Coarse and fine thresholds on the median error, outcome unit.
     pub thresholds: [f64; 2],
     /// R, plant rollouts per episode (the same for every strategy).
@@ -218,6 +221,9 @@ pub struct TaskResult {
     pub experiment: String,
     /// The task settings the suite fixes, as TOML text.
     pub settings: String,
+    /// Calibration probes per prototype.
+    #[serde(default = "default_probes")]
+    pub probes: usize,
     /// The primary test set's name.
     pub test_set: String,
     /// Coarse and fine thresholds, outcome unit.
@@ -305,6 +311,13 @@ impl BenchmarkPlan {
             for (k, v) in &entry.settings {
                 base.task.insert(k.clone(), v.clone());
             }
+            let own_probes = options.settings.as_deref().is_some_and(|text| {
+                text.parse::<toml::Table>()
+                    .is_ok_and(|t| t.contains_key("probes"))
+            });
+            if let Some(p) = entry.probes.filter(|_| !own_probes) {
+                base.probes = p;
+            }
             base.seed = seed;
             let r = base.rollouts as u64;
             base.episodes = budget.div_ceil(r);
@@ -351,6 +364,7 @@ impl BenchmarkPlan {
                 experiment: task.name().into(),
                 settings: toml::to_string(&entry.settings)
                     .map_err(|e| Error::Config(format!("cannot write settings: {e}")))?,
+                probes: base.probes,
                 thresholds,
                 rollouts_per_episode: resolved.rollouts,
                 cells,
@@ -464,6 +478,7 @@ impl BenchmarkPlan {
                 id: t.id.clone(),
                 experiment: t.experiment.clone(),
                 settings: t.settings.clone(),
+                probes: t.probes,
                 test_set,
                 thresholds: t.thresholds,
                 cells,
@@ -499,13 +514,14 @@ pub struct Failure {
     pub reason: String,
 }
 
-/// Whether the run in `dir` has finished its `episodes`, or failed (a resume leaves it alone).
-fn finished(dir: &Path, episodes: u64) -> bool {
+/// Whether the run in `dir` has ended, or failed (a resume leaves it alone). A run
+/// interrupted after its last episode has not: it measures its skill when it ends.
+fn finished(dir: &Path) -> bool {
     let path = dir.join("summary.json");
     dir.join(FAILURE_FILE).exists()
         || path.exists()
             && read_json::<Summary>(&path, "run summary")
-                .is_ok_and(|s| s.episodes >= episodes || s.stop_reason != StopReason::Observer)
+                .is_ok_and(|s| s.stop_reason != StopReason::Observer)
 }
 
 /// Runs (or, with `opts.resume`, continues) the benchmark of `plan` in `plan.out` on
@@ -545,21 +561,14 @@ pub fn run_benchmark(plan: &BenchmarkPlan, opts: &TrialsOptions) -> Result<Bench
     // again to evaluate the same models.
     let pending: Vec<TrialsPlan> = plan
         .groups()
-        .map(|g| {
-            let episodes = g
+        .map(|g| TrialsPlan {
+            runs: g
                 .runs
-                .first()
-                .and_then(|r| r.config().ok())
-                .map_or(0, |c| c.episodes);
-            TrialsPlan {
-                runs: g
-                    .runs
-                    .iter()
-                    .filter(|r| !(opts.resume && finished(&r.dir, episodes)))
-                    .cloned()
-                    .collect(),
-                ..g.clone()
-            }
+                .iter()
+                .filter(|r| !(opts.resume && finished(&r.dir)))
+                .cloned()
+                .collect(),
+            ..g.clone()
         })
         .collect();
     let refs: Vec<&TrialsPlan> = pending.iter().filter(|p| !p.runs.is_empty()).collect();
@@ -866,8 +875,41 @@ fn error_text(e: f64, thresholds: [f64; 2]) -> String {
 
 /// How each strategy does against the default (the paper's rule) with the same learner: on how
 /// many tasks it needs fewer rollouts to each threshold, as many, up to 10 % more, or more.
+/// Whether every task ran one learner (each its preset's, or the one `--learner` named).
+fn one_learner_per_task(b: &Benchmark) -> bool {
+    b.tasks
+        .iter()
+        .all(|t| t.cells.windows(2).all(|w| w[0].learner == w[1].learner))
+}
+
+/// The learner most tasks ran (the first of them on a tie).
+fn common_learner(b: &Benchmark) -> Option<String> {
+    let mut counts: Vec<(&str, usize)> = Vec::new();
+    for t in &b.tasks {
+        if let Some(c) = t.cells.first() {
+            match counts.iter_mut().find(|(l, _)| *l == c.learner) {
+                Some(n) => n.1 += 1,
+                None => counts.push((&c.learner, 1)),
+            }
+        }
+    }
+    let most = counts.iter().map(|c| c.1).max()?;
+    counts.iter().find(|c| c.1 == most).map(|c| c.0.to_string())
+}
+
+/// A cell's column in the summaries: its strategy, and its learner unless every task ran one.
+fn column_key(c: &Cell, single: bool) -> (String, String) {
+    let learner = if single {
+        String::new()
+    } else {
+        c.learner.clone()
+    };
+    (c.strategy.clone(), learner)
+}
+
 fn against_default(b: &Benchmark) -> String {
     let paper = StrategyKind::default().name();
+    let single = one_learner_per_task(b);
     // Per threshold: [fewer, same, ≤ 10 % more, > 10 % more, neither].
     type Tally = [[usize; 5]; 2];
     let mut counts: Vec<((String, String), Tally)> = Vec::new();
@@ -885,7 +927,7 @@ fn against_default(b: &Benchmark) -> String {
             if c.strategy == paper {
                 continue;
             }
-            let key = (c.strategy.clone(), c.learner.clone());
+            let key = column_key(c, single);
             let i = match counts.iter().position(|(k, _)| *k == key) {
                 Some(i) => i,
                 None => {
@@ -921,7 +963,12 @@ fn against_default(b: &Benchmark) -> String {
     );
     for ((s, l), c) in &counts {
         let f = |c: &[usize; 5]| format!("{} / {} / {} / {} / {}", c[0], c[1], c[2], c[3], c[4]);
-        let _ = writeln!(md, "| {s}/{l} | {} | {} |", f(&c[0]), f(&c[1]));
+        let name = if single {
+            s.clone()
+        } else {
+            format!("{s}/{l}")
+        };
+        let _ = writeln!(md, "| {name} | {} | {} |", f(&c[0]), f(&c[1]));
     }
     md.push('\n');
     md
@@ -949,11 +996,10 @@ fn calibration_summary(b: &Benchmark) -> String {
     rows.sort_by(|a, b| a.0.total_cmp(&b.0));
     let good = rows.iter().filter(|r| r.0 >= 0.7).count();
     let mut md = format!(
-        "## Expected error
-
-         Spearman's ρ between the skill's expected error and the measured error over the          primary test set's targets, at the end (median over the trials): ≥ 0.7 in {good} of          {} cells{}. The lowest:
-
-",
+        "## Expected error\n\n\
+         Spearman's ρ between the skill's expected error and the measured error over the \
+         primary test set's targets, at the end (median over the trials): ≥ 0.7 in {good} of \
+         {} cells{}. The lowest:\n\n",
         rows.len(),
         if unmeasured > 0 {
             format!(" ({unmeasured} measured none)")
@@ -997,22 +1043,25 @@ pub fn markdown(b: &Benchmark) -> String {
         let _ = writeln!(md, "- `{}`: {}", t.id, t.verdict);
     }
     md.push('\n');
-    // The summary matrix: every task against every strategy (the first learner's cells).
+    // The summary matrix: every task against every strategy, a column per learner where the
+    // tasks ran several; where each ran one (its preset's), a column per strategy, the cells
+    // of a task whose learner is not the common one naming it.
+    let single = one_learner_per_task(b);
+    let common = common_learner(b);
     let mut columns: Vec<(String, String)> = Vec::new();
     for t in &b.tasks {
         for c in &t.cells {
-            let key = (c.strategy.clone(), c.learner.clone());
+            let key = column_key(c, single);
             if !columns.contains(&key) {
                 columns.push(key);
             }
         }
     }
-    let learners: std::collections::BTreeSet<&String> = columns.iter().map(|c| &c.1).collect();
     let head = |c: &(String, String)| {
-        if learners.len() > 1 {
-            format!("{}/{}", c.0, c.1)
-        } else {
+        if single {
             c.0.clone()
+        } else {
+            format!("{}/{}", c.0, c.1)
         }
     };
     md.push_str("## Rollouts to the fine threshold (1 cm), and the final median error\n\n| task |");
@@ -1027,19 +1076,21 @@ pub fn markdown(b: &Benchmark) -> String {
     for t in &b.tasks {
         let _ = write!(md, "| `{}` |", t.id);
         for key in &columns {
-            let cell = t
-                .cells
-                .iter()
-                .find(|c| c.strategy == key.0 && c.learner == key.1);
+            let cell = t.cells.iter().find(|c| column_key(c, single) == *key);
             let text = match cell {
                 None => String::new(),
-                Some(Cell {
-                    result: Some(r), ..
-                }) => {
+                Some(
+                    c @ Cell {
+                        result: Some(r), ..
+                    },
+                ) => {
                     let to = r.rollouts_to.get(1).and_then(|x| x.median);
                     let e = error_text(r.final_median.median, t.thresholds);
-                    let best = t.best.as_deref() == Some(&format!("{}/{}", key.0, key.1));
-                    let s = format!("{} · {e}", to.map_or("–".into(), |v| format!("{v:.0}")));
+                    let best = t.best.as_deref() == Some(&format!("{}/{}", c.strategy, c.learner));
+                    let mut s = format!("{} · {e}", to.map_or("–".into(), |v| format!("{v:.0}")));
+                    if single && common.as_deref() != Some(c.learner.as_str()) {
+                        let _ = write!(s, " ({})", c.learner);
+                    }
                     if best { format!("**{s}**") } else { s }
                 }
                 Some(_) => "n/a".into(),
@@ -1065,10 +1116,11 @@ pub fn markdown(b: &Benchmark) -> String {
              | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
             t.id,
             t.experiment,
-            if settings.is_empty() {
-                String::new()
-            } else {
-                format!(" with `{settings}`")
+            match (settings.is_empty(), t.probes == default_probes()) {
+                (true, true) => String::new(),
+                (false, true) => format!(" with `{settings}`"),
+                (true, false) => format!(" with `probes = {}`", t.probes),
+                (false, false) => format!(" with `{settings}`, `probes = {}`", t.probes),
             },
             t.test_set,
             t.verdict

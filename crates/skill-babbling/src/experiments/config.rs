@@ -82,7 +82,8 @@ pub struct Config {
     /// (the arm-height figures use them).
     #[serde(default)]
     pub snapshots: Vec<u64>,
-    /// The learner (default: the paper's ELM; `llm` and `hybrid` by name).
+    /// The learner (default: the task preset's, the hybrid or the ELM; `elm`, `llm` and
+    /// `hybrid` by name).
     pub learner: LearnerKind,
     /// ELM settings.
     pub elm: ElmParams,
@@ -130,7 +131,8 @@ fn is_default<T: Default + PartialEq>(value: &T) -> bool {
     *value == T::default()
 }
 
-fn default_probes() -> usize {
+/// The loop's default calibration probes per prototype.
+pub(crate) fn default_probes() -> usize {
     BabblingParams::new(1, 1.0).probes
 }
 
@@ -177,11 +179,7 @@ impl Config {
             checkpoint_every: run.checkpoint_every,
             checkpoint_seconds: default_checkpoint_seconds(),
             snapshots: run.snapshots,
-            // Not in the paper: the hybrid (the ELM with a locally linear model of its
-            // residual, docs/design.md §2) starts as fast as the paper's ELM and ends as precise
-            // as its LLM. The paper's learners are `learner = "elm"` and `"llm"`; `reproduce`
-            // uses them.
-            learner: LearnerKind::Hybrid,
+            learner: run.learner,
             strategy: StrategyKind::SkillBabbling,
             competence_seeds: CompetenceSeeds::default(),
             adaptive_noise: AdaptiveNoise::default(),

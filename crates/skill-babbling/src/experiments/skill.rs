@@ -322,8 +322,8 @@ impl Skill {
         crate::error::check::finite("targets", targets.as_slice())?;
         if self.errors.is_none() {
             return Err(Error::Config(
-                "this skill has no expected error: it was learned without probes (`probe = \
-                 false`, or a file written before probes); babble again with probes on"
+                "this skill has no expected error: it was learned without probes (`probes = \
+                 0`); babble again with probes, or measure it with `Skill::calibrate`"
                     .into(),
             ));
         }
@@ -345,7 +345,8 @@ impl Skill {
             Some(_) => self.point_dim()?,
             None => None,
         };
-        let mut errors = ErrorMap::new(self.workspace.dim(), gamma, point_dim)?;
+        let mut errors =
+            ErrorMap::new(self.workspace.dim(), gamma, point_dim)?.with_neighbours(probes);
         let episode = self.babbler.as_ref().map_or(0, |b| b.episodes);
         for (x, r) in targets.iter().zip(&rollouts) {
             errors.push(x, &r.outcome, episode);

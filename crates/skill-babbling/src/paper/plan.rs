@@ -356,9 +356,8 @@ pub(super) fn trials_command(config: &Config, trials: usize, id: &str) -> Result
         }
     }
     let preset = Config::preset(kind)?;
-    if config.learner != preset.learner {
-        flags.push_str(&format!(" --learner {}", config.learner.name()));
-    }
+    // Always named: the paper's studies use the paper's learners whatever a task's default.
+    flags.push_str(&format!(" --learner {}", config.learner.name()));
     if config.episodes != preset.episodes {
         flags.push_str(&format!(" --episodes {}", config.episodes));
     }

@@ -63,6 +63,7 @@ use crate::core::{ActionBounds, Criterion, GaussianNoise, InverseModel, Monitor,
 use crate::error::{Error, Result};
 use crate::evaluation::coverage::WorkspaceCoverage;
 use crate::evaluation::{RolloutMetric, TestSet};
+use crate::learners::LearnerKind;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 use std::sync::Arc;
@@ -90,6 +91,9 @@ pub struct RunPreset {
     pub direction: bool,
     /// Episodes after which the models are saved to `snapshots/`.
     pub snapshots: Vec<u64>,
+    /// The inverse model a run learns unless the user names one: the hybrid, or the ELM
+    /// where the hybrid's residual buys no precision worth its cost.
+    pub learner: LearnerKind,
 }
 
 impl Default for RunPreset {
@@ -105,6 +109,11 @@ impl Default for RunPreset {
             parallel: false,
             direction: false,
             snapshots: Vec::new(),
+            // Not in the paper: the hybrid (the ELM with a locally linear model of its
+            // residual, docs/design.md §2) starts as fast as the paper's ELM and ends as
+            // precise as its LLM. The paper's learners are `learner = "elm"` and `"llm"`;
+            // `reproduce` uses them.
+            learner: LearnerKind::Hybrid,
         }
     }
 }
@@ -210,6 +219,10 @@ pub struct SuiteTask {
     /// The task settings it fixes (as in a settings file, e.g. `dof = 20`); the rest are the
     /// task's preset.
     pub settings: toml::Table,
+    /// Calibration probes per prototype where the default 3 are too few to rank the targets
+    /// (noisy outcomes: the expected error averages the noise out over more probes); a
+    /// benchmark's own `probes` setting comes first.
+    pub probes: Option<usize>,
 }
 
 impl SuiteTask {
@@ -218,6 +231,7 @@ impl SuiteTask {
         SuiteTask {
             id: id.into(),
             settings: toml::Table::new(),
+            probes: None,
         }
     }
 }

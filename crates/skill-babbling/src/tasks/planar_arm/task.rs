@@ -23,6 +23,11 @@ pub struct PlanarArmTask;
 pub const SUITE_DOFS: [usize; 5] = [2, 7, 20, 50, 100];
 /// The outcome noise of the suite's noisy arms, metres.
 pub const SUITE_NOISE: f64 = 0.02;
+/// Calibration probes per prototype on the noisy arms. Each probe's error carries 2 cm of
+/// noise against skill errors that differ by millimetres between targets; ranking them needs
+/// about (σ/δ)² probes in a neighbourhood. With the default 3, Spearman's ρ on the noisy 7-
+/// and 20-joint arms was 0.26-0.54; with 30, 0.7-0.8 (docs/benchmark.md).
+pub const SUITE_NOISE_PROBES: usize = 30;
 
 /// The benchmark suite's arm of `dof` joints with `ranges`, `noise` (m) and `targets`.
 fn suite_arm(dof: usize, ranges: JointRanges, noise: f64, targets: ArmTargets) -> SuiteTask {
@@ -49,6 +54,7 @@ fn suite_arm(dof: usize, ranges: JointRanges, noise: f64, targets: ArmTargets) -
             targets.name()
         ),
         settings,
+        probes: (noise > 0.0).then_some(SUITE_NOISE_PROBES),
     }
 }
 

@@ -7,6 +7,7 @@ use crate::core::{Check, Monitor, Plant, SoftmaxNorm};
 use crate::dmp::DmpParams;
 use crate::error::{Error, Result};
 use crate::evaluation::{MetricKey, RolloutMetric};
+use crate::learners::LearnerKind;
 use crate::tasks::task::{
     FlagKind, Resolved, RunPreset, RunView, Sizes, Task, TaskFlag, TaskSetup,
 };
@@ -199,6 +200,11 @@ impl Task for ViaPointsTask {
             gamma: 0.1,
             eval_every: 50,
             checkpoint_every: 500,
+            // The paper's ELM, not the hybrid: over the preset's 5000 episodes the hybrid's
+            // residual grows to about 11,000 local models and its episode to 4.3 times the
+            // ELM's (3.67 against 0.86 ms, shape M, seed 1, AMD EPYC AVX2), for a median error
+            // of 0.01 cm against 0.02 cm, both a hundred times below what handwriting needs.
+            learner: LearnerKind::Elm,
             ..RunPreset::default()
         };
         (
