@@ -19,8 +19,8 @@ pub const NEIGHBOURS: usize = 8;
 
 /// Measured errors of the skill at targets, and the expected error anywhere from them.
 ///
-/// A new measurement replaces the one within γ/2 of it (the model has changed since), so the
-/// map holds about one measurement per prototype and each is recent where babbling went on.
+/// A calibration fills it from empty (`SkillBabbler::calibrate`), so every measurement is of
+/// the same model.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ErrorMap {
@@ -154,49 +154,6 @@ impl ErrorMap {
         (e.is_finite() && target.iter().all(|v| v.is_finite())).then_some(e)
     }
 
-    /// Records that the skill, asked for `target`, reached `outcome` after `episode` episodes;
-    /// returns the error. A failed execution (a non-finite outcome, or one of the wrong length)
-    /// is not recorded and returns `None`: it says nothing about the distance.
-    /// Unlike [`ErrorMap::push`], it replaces a measurement within γ/2 (a newer one of the
-    /// same place).
-    pub fn record(&mut self, target: &[f64], outcome: &[f64], episode: u64) -> Option<f64> {
-        let e = self.valid_error(target, outcome)?;
-        let replace = self
-            .nearest(target)
-            .filter(|&(_, d2)| d2 <= 0.25 * self.gamma * self.gamma)
-            .map(|(i, _)| i);
-        match replace {
-            Some(i) => {
-                self.targets[i * self.dim..(i + 1) * self.dim].copy_from_slice(target);
-                self.errors[i] = e;
-                self.episodes[i] = episode;
-                for (r, (o, t)) in self.residuals[i * self.dim..(i + 1) * self.dim]
-                    .iter_mut()
-                    .zip(outcome.iter().zip(target))
-                {
-                    *r = o - t;
-                }
-            }
-            None => {
-                self.targets.extend_from_slice(target);
-                self.errors.push(e);
-                self.episodes.push(episode);
-                self.residuals
-                    .extend(outcome.iter().zip(target).map(|(o, t)| o - t));
-            }
-        }
-        Some(e)
-    }
-
-    /// The measurement nearest to `x` and its squared distance.
-    fn nearest(&self, x: &[f64]) -> Option<(usize, f64)> {
-        self.targets
-            .chunks_exact(self.dim)
-            .map(|t| squared_distance(t, x))
-            .enumerate()
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-    }
-
     /// The error expected when the skill is asked for `x` (length dim), task-space units,
     /// where `distance` is how far `x` lies from the explored workspace (the nearest
     /// prototype): over the [`ErrorMap::neighbours`] nearest probes, weighted by inverse
@@ -326,28 +283,25 @@ mod tests {
     use super::*;
 
     #[test]
-    fn replaces_the_measurement_within_half_gamma_and_interpolates() {
+    fn interpolates_the_measurements_and_adds_the_distance_beyond() {
         let mut map = ErrorMap::new(2, 0.1, None).unwrap();
         assert_eq!(map.expected_error(&[0.0, 0.0], 0.0), None);
-        assert_eq!(map.record(&[0.0, 0.0], &[0.03, 0.04], 1), Some(0.05));
-        // Within γ/2: replaces it.
-        assert_eq!(map.record(&[0.04, 0.0], &[0.04, 0.01], 2), Some(0.01));
-        assert_eq!(map.len(), 1);
-        assert_eq!(map.measurement(0), (&[0.04, 0.0][..], 0.01, 2));
-        // Farther: a second measurement.
-        map.record(&[1.0, 0.0], &[1.0, 0.2], 3);
-        assert_eq!(map.len(), 2);
+        assert_eq!(map.push(&[0.0, 0.0], &[0.03, 0.04], 1), Some(0.05));
+        assert_eq!(map.measurement(0), (&[0.0, 0.0][..], 0.05, 1));
+        map.push(&[1.0, 0.0], &[1.0, 0.2], 1);
+        assert_eq!((map.len(), map.measured_at()), (2, Some(1)));
         let near_first = map.expected_error(&[0.05, 0.0], 0.0).unwrap();
         let near_second = map.expected_error(&[0.95, 0.0], 0.0).unwrap();
-        assert!(0.01 < near_first && near_first < 0.05, "{near_first}");
+        assert!(0.03 < near_first && near_first < 0.07, "{near_first}");
         assert!(0.15 < near_second && near_second < 0.2, "{near_second}");
         // Beyond the workspace, the distance past γ adds.
         let beyond = map.expected_error(&[0.05, 0.0], 0.6).unwrap();
         assert!((beyond - near_first - 0.5).abs() < 1e-12);
-        // A failed execution is not recorded.
-        assert_eq!(map.record(&[2.0, 0.0], &[f64::NAN, 0.0], 4), None);
-        assert_eq!(map.len(), 2);
+        // A failed execution is not added.
+        assert_eq!(map.push(&[2.0, 0.0], &[f64::NAN, 0.0], 2), None);
+        assert_eq!((map.len(), map.measured_at()), (2, Some(1)));
         map.check().unwrap();
+        assert!(map.emptied().is_empty());
     }
 
     #[test]
@@ -355,7 +309,7 @@ mod tests {
         assert!(ErrorMap::new(6, 0.1, Some(4)).is_err());
         let mut map = ErrorMap::new(4, 0.1, Some(2)).unwrap();
         // Two points, off by 0.3 and 0.1: mean 0.2.
-        let e = map.record(&[0.0; 4], &[0.3, 0.0, 0.0, 0.1], 1).unwrap();
+        let e = map.push(&[0.0; 4], &[0.3, 0.0, 0.0, 0.1], 1).unwrap();
         assert!((e - 0.2).abs() < 1e-12);
         assert_eq!(e, outcome_error(&[0.3, 0.0, 0.0, 0.1], &[0.0; 4], Some(2)));
         // Per point, a distance d beyond γ in the stacked space is d/√2 per point.
@@ -401,7 +355,7 @@ mod tests {
     #[test]
     fn a_corrupt_map_is_refused() {
         let mut map = ErrorMap::new(2, 0.1, None).unwrap();
-        map.record(&[0.0, 0.0], &[0.0, 0.1], 1);
+        map.push(&[0.0, 0.0], &[0.0, 0.1], 1);
         map.errors.push(0.1);
         assert!(map.check().is_err());
     }
